@@ -1,0 +1,34 @@
+# bbi: two commands on a fresh machine, `make sweep` and `make test` (see README.md).
+CARGO ?= cargo
+SPEC ?= sweeps/default.toml
+BBI_RELEASE = $(or $(CARGO_TARGET_DIR),target)/release/bbi
+
+.PHONY: sweep test bench lint fmt clean build
+
+## Build in release, run the main design study, then write its report.
+sweep: build
+	$(BBI_RELEASE) sweep $(SPEC)
+	$(BBI_RELEASE) report results/$$(sed -n 's/^name *= *"\(.*\)".*/\1/p' $(SPEC) | head -n 1)
+
+build:
+	$(CARGO) build --release --bin bbi
+
+## Every test of the workspace (unit, end to end, Python readers, Chromium, Slurm when present).
+test:
+	$(CARGO) test --workspace --no-fail-fast
+
+## Criterion benchmarks (physics kernels, Monte-Carlo stages, analytic sweep throughput).
+bench:
+	$(CARGO) bench --workspace
+
+## Formatting check and clippy with warnings as errors.
+lint:
+	$(CARGO) fmt --all -- --check
+	$(CARGO) clippy --workspace --all-targets -- -D warnings
+
+fmt:
+	$(CARGO) fmt --all
+
+clean:
+	$(CARGO) clean
+	rm -rf results reports/*/

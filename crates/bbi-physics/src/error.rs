@@ -1,0 +1,26 @@
+use thiserror::Error;
+
+/// Invalid input to a physics function: names the parameter, the value and the rule.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum PhysicsError {
+    /// A scalar parameter outside its allowed range.
+    #[error("invalid {parameter} = {value}: {reason}")]
+    OutOfRange {
+        /// Parameter name as the user spells it (`bandwidth`, `fwhm_deg`, `ell`, ...).
+        parameter: &'static str,
+        /// The offending value.
+        value: f64,
+        /// The rule it breaks, e.g. "must be in (0, 2)".
+        reason: &'static str,
+    },
+    /// A tabulated bandpass or phase law that cannot be used.
+    #[error("invalid {what} table, line {line}: {reason}")]
+    Table {
+        /// `bandpass` or `phase law`.
+        what: &'static str,
+        /// 1-based line number (0 when the table as a whole is wrong).
+        line: usize,
+        /// What is wrong.
+        reason: String,
+    },
+}

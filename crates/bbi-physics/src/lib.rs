@@ -1,0 +1,53 @@
+//! Analytic layer of bbi: the closed-form and numerically integrated kernels of
+//! "Bandwidth in bolometric interferometry" (Charlassier et al., A&A 514, A37, 2010).
+//!
+//! Conventions (see `docs/conventions.md` and `shared/physics.md` section 0):
+//! flat sky, directions in radians, baselines `u` in wavelengths at ν0, ℓ = 2π|u|;
+//! the bandwidth `b = Δν/ν0` with the paper's Δν = ∫J dν / J(0); `x = ν/ν0`.
+//! Every function is pure: no I/O, no printing. Tabulated bandpasses and phase laws
+//! are parsed from text the caller has read.
+//!
+//! Public API (other crates code against it):
+//! - [`Bandpass`], [`Beam`], [`PhaseLaw`], [`Instrument`], [`KernelModel`]
+//! - [`EllRecord`] and [`ell_records`] (rows of `bbi eval` and `ell.parquet`), with the
+//!   reusable per-instrument [`EllEvaluator`]
+//! - [`KernelProfileRow`] and [`kernel_profiles`] (rows of `kernels.parquet`)
+//! - kernels [`beta_gaussian`], [`beta_numerical`], [`beta_refined`], [`eta_closed_form`],
+//!   [`eta_numerical`]
+//! - scalar quantities [`kappa1`], [`smearing_penalty`], [`smearing_penalty_subband`],
+//!   [`subband_inefficiency`], [`kappa2`], [`delta_cl_bi`], [`heterodyne_ratio`],
+//!   [`imager_ratio`], [`optimal_bandwidth`], ...
+//! - [`PhysicsError`]
+
+mod bandpass;
+mod beam;
+mod error;
+mod kernels;
+mod phase;
+mod planck;
+mod quadrature;
+mod quantities;
+mod records;
+mod window;
+
+pub use bandpass::{Bandpass, BandwidthConvention, GAUSSIAN_CUT, convert_bandwidth};
+pub use beam::Beam;
+pub use error::PhysicsError;
+pub use kernels::{
+    Uv, beta_gaussian, beta_numerical, beta_refined, eta_closed_form, eta_numerical,
+    kappa1_squared_gaussian,
+};
+pub use phase::PhaseLaw;
+pub use planck::{
+    H_OVER_K_K_PER_GHZ, T_CMB_K, kappa2, planck_derivative_ratio, planck_local_index,
+    planck_power_law_alpha, planck_x0,
+};
+pub use quantities::{
+    SensitivityInputs, delta_cl_bi, heterodyne_ratio, imager_ratio, kappa1, kappa1_gaussian,
+    kappa1_top_hat, mode_count, optimal_bandwidth, optimal_bandwidth_gaussian, smearing_penalty,
+    smearing_penalty_subband, subband_domain_limit, subband_inefficiency, tradeoff,
+};
+pub use records::{
+    EllEvaluator, EllRecord, Instrument, KernelModel, KernelProfileRow, KernelSummary, ell_records,
+    kernel_profiles,
+};

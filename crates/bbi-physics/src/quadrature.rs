@@ -1,0 +1,91 @@
+//! Gauss–Legendre rules: the one integration scheme of the crate (smooth integrands on
+//! bounded panels; every kink of a bandpass is placed on a panel edge).
+
+/// Nodes and weights of the n-point Gauss–Legendre rule on [−1, 1] (Newton iteration on
+/// P_n from the Chebyshev-like initial guess; converged to machine precision).
+pub(crate) fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
+    let mut rule = Vec::with_capacity(n);
+    for i in 0..n {
+        let mut t = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
+        let mut derivative = 1.0;
+        for _ in 0..100 {
+            let (p, dp) = legendre_with_derivative(n, t);
+            derivative = dp;
+            let step = p / dp;
+            t -= step;
+            if step.abs() < 1e-16 {
+                break;
+            }
+        }
+        let (_, dp) = legendre_with_derivative(n, t);
+        if dp.is_finite() {
+            derivative = dp;
+        }
+        rule.push((t, 2.0 / ((1.0 - t * t) * derivative * derivative)));
+    }
+    rule.reverse();
+    rule
+}
+
+/// P_n(t) and P_n'(t) by the three-term recurrence.
+fn legendre_with_derivative(n: usize, t: f64) -> (f64, f64) {
+    let (mut p0, mut p1) = (1.0, t);
+    if n == 0 {
+        return (1.0, 0.0);
+    }
+    for k in 2..=n {
+        let k = k as f64;
+        let p2 = ((2.0 * k - 1.0) * t * p1 - (k - 1.0) * p0) / k;
+        p0 = p1;
+        p1 = p2;
+    }
+    let n = n as f64;
+    (p1, n * (t * p1 - p0) / (t * t - 1.0))
+}
+
+/// Composite Gauss–Legendre nodes (x, weight) over consecutive panels given by their
+/// edges, `per_panel` nodes in each; weights integrate dx (not normalised).
+pub(crate) fn composite(edges: &[f64], per_panel: usize) -> Vec<(f64, f64)> {
+    let rule = gauss_legendre(per_panel);
+    let mut nodes = Vec::with_capacity(rule.len() * edges.len().saturating_sub(1));
+    for panel in edges.windows(2) {
+        let (a, b) = (panel[0], panel[1]);
+        let (mid, half) = (0.5 * (a + b), 0.5 * (b - a));
+        nodes.extend(rule.iter().map(|&(t, w)| (mid + half * t, half * w)));
+    }
+    nodes
+}
+
+/// Splits [a, b] into `n` equal panels and returns the n + 1 edges.
+pub(crate) fn uniform_edges(a: f64, b: f64, n: usize) -> Vec<f64> {
+    let n = n.max(1);
+    (0..=n).map(|i| a + (b - a) * i as f64 / n as f64).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gauss_legendre_integrates_polynomials_exactly() {
+        // An n-point rule is exact up to degree 2n − 1: ∫_{-1}^{1} t^{2k} dt = 2/(2k+1).
+        for n in [1, 2, 5, 16, 40] {
+            let rule = gauss_legendre(n);
+            assert_eq!(rule.len(), n);
+            for k in 0..n {
+                let exact = 2.0 / (2.0 * k as f64 + 1.0);
+                let got: f64 = rule.iter().map(|&(t, w)| w * t.powi(2 * k as i32)).sum();
+                assert!((got - exact).abs() < 1e-13, "n={n} k={k}: {got} vs {exact}");
+            }
+        }
+    }
+
+    #[test]
+    fn composite_rule_integrates_gaussian() {
+        // ∫_{-8}^{8} e^{-t²/2} dt = √(2π) erf(8/√2) = √(2π) to 1e-15.
+        let nodes = composite(&uniform_edges(-8.0, 8.0, 8), 12);
+        let got: f64 = nodes.iter().map(|&(t, w)| w * (-0.5 * t * t).exp()).sum();
+        let exact = (2.0 * std::f64::consts::PI).sqrt();
+        assert!((got / exact - 1.0).abs() < 1e-13, "{got}");
+    }
+}

@@ -1,0 +1,408 @@
+use std::f64::consts::PI;
+use std::sync::OnceLock;
+
+use serde::{Deserialize, Serialize};
+
+use crate::bandpass::check_bandwidth;
+use crate::kernels::{beta_gaussian, beta_numerical, beta_refined, kappa1_squared_gaussian};
+use crate::planck::{T_CMB_K, check_positive};
+use crate::quantities::{kappa1_top_hat, smearing_penalty, smearing_penalty_subband};
+use crate::window::{CentreNodes, PairGrid};
+use crate::{Bandpass, Beam, PhysicsError};
+
+/// Which kernel the derived quantities use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum KernelModel {
+    /// β̃: Ã(x u0 − w) averaged over J_N (paper §1.3), beam fixed at its ν0 size.
+    #[default]
+    Approximate,
+    /// β̃^T: CMB Planck weighting and frequency-dependent beam (paper §1.5).
+    Refined,
+}
+
+/// One analytic configuration, shared by `bbi eval`, the sweep and the MC.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Instrument {
+    /// Primary beam.
+    pub beam: Beam,
+    /// Spectral response.
+    pub bandpass: Bandpass,
+    /// Central frequency ν0 in GHz.
+    pub nu0_ghz: f64,
+    /// CMB temperature for the refined kernel and κ2, in K (2.725 by default).
+    pub t_cmb_k: f64,
+}
+
+impl Instrument {
+    /// Validated instrument at the default CMB temperature (2.725 K).
+    pub fn new(beam: Beam, bandpass: Bandpass, nu0_ghz: f64) -> Result<Self, PhysicsError> {
+        let instrument = Self {
+            beam,
+            bandpass,
+            nu0_ghz,
+            t_cmb_k: T_CMB_K,
+        };
+        instrument.validate()?;
+        Ok(instrument)
+    }
+
+    /// Checks every field (the struct's fields are public, so callers may build invalid
+    /// ones): Ω > 0, ν0 > 0, T > 0, analytic bandwidths in (0, 2).
+    pub fn validate(&self) -> Result<(), PhysicsError> {
+        check_positive("omega_sr", self.beam.omega_sr)?;
+        check_positive("nu0_ghz", self.nu0_ghz)?;
+        check_positive("t_cmb_k", self.t_cmb_k)?;
+        if let Bandpass::Gaussian { bandwidth } | Bandpass::TopHat { bandwidth } = self.bandpass {
+            check_bandwidth(bandwidth)?;
+        }
+        Ok(())
+    }
+}
+
+/// One row of `bbi eval` / `ell.parquet`: derived quantities at (ℓ, n_subbands).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EllRecord {
+    /// Multipole ℓ = 2π|u0|.
+    pub ell: f64,
+    /// Number of virtual sub-bands n.
+    pub n_subbands: u32,
+    /// κ1 = Ω/Ω_s (dimensionless).
+    pub kappa1: f64,
+    /// Effective beam Ω_s in sr.
+    pub omega_s_sr: f64,
+    /// Smearing penalty K_sp = κ1^{3/2}.
+    pub k_sp: f64,
+    /// Sub-band penalty K_sp^SB(ℓ, n) = n (1 + (κ1² − 1)/n²)^{3/4}.
+    pub k_sp_subband: f64,
+    /// K_sp^SB / K_sp.
+    pub subband_inefficiency: f64,
+    /// Shift of the window function's centroid in ℓ: ℓ_c − ℓ with
+    /// ℓ_c = 2π ∫ (w·û0) |K(u0, w)|² d²w / ∫ |K|² d²w, K the chosen kernel (see
+    /// [`EllEvaluator`]). Exactly 0 for the approximate kernel of a band symmetric about
+    /// ν0 (Gaussian, top-hat).
+    pub ell_centroid_shift: f64,
+}
+
+/// Kernel-level quantities at one ℓ (the n-independent part of an [`EllRecord`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct KernelSummary {
+    /// κ1 = Ω/Ω_s.
+    pub kappa1: f64,
+    /// Ω_s = K(u0, w = u0) in sr.
+    pub omega_s_sr: f64,
+    /// ℓ_c − ℓ (see [`EllRecord::ell_centroid_shift`]).
+    pub ell_centroid_shift: f64,
+}
+
+/// Piece of a tabulated band: J_N = alpha + beta·y on y = x − 1 ∈ [ya, yb].
+#[derive(Debug, Clone, Copy)]
+struct Segment {
+    ya: f64,
+    yb: f64,
+    alpha: f64,
+    beta: f64,
+}
+
+#[derive(Debug)]
+enum ClosedForm {
+    Gaussian { sigma_x: f64 },
+    TopHat { bandwidth: f64 },
+    Tabulated { segments: Vec<Segment> },
+    None,
+}
+
+/// Per-instrument precomputation for many ℓ: what does not depend on ℓ is done once.
+///
+/// Approximate kernel, Gaussian and top-hat bands: closed forms (κ1 of eq. kappa1def and
+/// the erf form) and no centroid shift (symmetry). Approximate kernel, tabulated band:
+/// Ω_s in closed form (erf per linear segment). Refined kernel: Ω_s = β̃^T(u0, u0) by
+/// Gauss–Legendre panels refined geometrically around x = 1. Centroid and ∫|K|² d²w:
+/// exact w-integrals of pairs of band frequencies on an ℓ-independent (s, m) grid (see
+/// the `window` module); with a fixed beam Ω the m-sums are precomputed, so one ℓ costs
+/// ~10² exponentials (10⁴ for the refined kernel with a scaling beam). Grids are built
+/// lazily, once, and the evaluator is `Sync` (share it between threads).
+#[derive(Debug)]
+pub struct EllEvaluator {
+    instrument: Instrument,
+    model: KernelModel,
+    closed: ClosedForm,
+    pairs: OnceLock<PairGrid>,
+    centre: OnceLock<CentreNodes>,
+}
+
+impl EllEvaluator {
+    /// Validates the instrument and prepares the closed forms.
+    pub fn new(instrument: &Instrument, model: KernelModel) -> Result<Self, PhysicsError> {
+        instrument.validate()?;
+        let closed = match (&instrument.bandpass, model) {
+            (_, KernelModel::Refined) => ClosedForm::None,
+            (Bandpass::Gaussian { .. }, _) => ClosedForm::Gaussian {
+                sigma_x: instrument.bandpass.sigma_x().unwrap_or(0.0),
+            },
+            (Bandpass::TopHat { bandwidth }, _) => ClosedForm::TopHat {
+                bandwidth: *bandwidth,
+            },
+            (Bandpass::Tabulated { x, weight }, _) => ClosedForm::Tabulated {
+                segments: x
+                    .windows(2)
+                    .zip(weight.windows(2))
+                    .filter(|(_, w)| w[0] > 0.0 || w[1] > 0.0)
+                    .map(|(x, w)| {
+                        let beta = (w[1] - w[0]) / (x[1] - x[0]);
+                        Segment {
+                            ya: x[0] - 1.0,
+                            yb: x[1] - 1.0,
+                            alpha: w[0] + beta * (1.0 - x[0]),
+                            beta,
+                        }
+                    })
+                    .collect(),
+            },
+        };
+        Ok(Self {
+            instrument: instrument.clone(),
+            model,
+            closed,
+            pairs: OnceLock::new(),
+            centre: OnceLock::new(),
+        })
+    }
+
+    fn pairs(&self) -> &PairGrid {
+        self.pairs
+            .get_or_init(|| PairGrid::new(&self.instrument, self.model))
+    }
+
+    fn check_ell(ell: f64) -> Result<f64, PhysicsError> {
+        if ell.is_finite() && ell >= 0.0 {
+            Ok(ell)
+        } else {
+            Err(PhysicsError::OutOfRange {
+                parameter: "ell",
+                value: ell,
+                reason: "must be ≥ 0",
+            })
+        }
+    }
+
+    /// The kernel K(u0, w) along u0 at w = t·u0 (|u0| = ℓ/2π), in sr (closed form for
+    /// the approximate Gaussian kernel, quadrature otherwise).
+    pub fn longitudinal_profile(&self, ell: f64, t: f64) -> Result<f64, PhysicsError> {
+        let ell = Self::check_ell(ell)?;
+        let u0 = ell / (2.0 * PI);
+        let beam = &self.instrument.beam;
+        let (u0v, w) = ([u0, 0.0], [t * u0, 0.0]);
+        Ok(match (&self.closed, self.model) {
+            (ClosedForm::Gaussian { sigma_x }, _) => beta_gaussian(beam.omega_sr, *sigma_x, u0v, w),
+            (_, KernelModel::Approximate) => {
+                beta_numerical(beam, &self.instrument.bandpass, u0v, w)
+            }
+            (_, KernelModel::Refined) => beta_refined(&self.instrument, u0v, w),
+        })
+    }
+
+    /// κ1 = Ω/Ω_s at one ℓ, without the centroid (errors on ℓ < 0 or non-finite).
+    pub fn kappa1_at(&self, ell: f64) -> Result<f64, PhysicsError> {
+        let ell = Self::check_ell(ell)?;
+        let omega = self.instrument.beam.omega_sr;
+        let u02 = (ell / (2.0 * PI)).powi(2);
+        Ok(match &self.closed {
+            ClosedForm::Gaussian { sigma_x } => {
+                kappa1_squared_gaussian(omega, *sigma_x, u02).sqrt()
+            }
+            ClosedForm::TopHat { bandwidth } => kappa1_top_hat(omega, *bandwidth, ell),
+            ClosedForm::Tabulated { segments } => {
+                let c = PI * omega * u02;
+                1.0 / segments.iter().map(|s| s.gauss_integral(c)).sum::<f64>()
+            }
+            ClosedForm::None => {
+                let centre = self
+                    .centre
+                    .get_or_init(|| CentreNodes::new(&self.instrument, self.model));
+                omega / centre.value(u02)
+            }
+        })
+    }
+
+    /// Ω_s, κ1 and the centroid shift at one ℓ (errors on ℓ < 0 or non-finite).
+    pub fn kernel_at(&self, ell: f64) -> Result<KernelSummary, PhysicsError> {
+        let kappa1 = self.kappa1_at(ell)?;
+        let shift = match self.closed {
+            // Symmetric bands, approximate kernel: the window is symmetric about u0.
+            ClosedForm::Gaussian { .. } | ClosedForm::TopHat { .. } => 0.0,
+            _ => ell * (self.pairs().sums((ell / (2.0 * PI)).powi(2)).1 - 1.0),
+        };
+        Ok(KernelSummary {
+            kappa1,
+            omega_s_sr: self.instrument.beam.omega_sr / kappa1,
+            // + 0.0 turns the −0 of ℓ = 0 into 0 for printing.
+            ell_centroid_shift: shift + 0.0,
+        })
+    }
+
+    /// ∫|K(u0, w)|² d²w in sr² (= Ω_s/2 for the Gaussian approximate kernel, appendix C).
+    pub fn power_integral(&self, ell: f64) -> Result<f64, PhysicsError> {
+        let ell = Self::check_ell(ell)?;
+        let u02 = (ell / (2.0 * PI)).powi(2);
+        if let ClosedForm::Gaussian { sigma_x } = self.closed {
+            let omega = self.instrument.beam.omega_sr;
+            return Ok(0.5 * omega / kappa1_squared_gaussian(omega, sigma_x, u02).sqrt());
+        }
+        Ok(self.pairs().sums(u02).0)
+    }
+
+    /// Appends the records of one ℓ for every n (validated by the caller).
+    fn push_records(
+        &self,
+        ell: f64,
+        n_subbands: &[u32],
+        out: &mut Vec<EllRecord>,
+    ) -> Result<(), PhysicsError> {
+        let summary = self.kernel_at(ell)?;
+        let k_sp = smearing_penalty(summary.kappa1);
+        for &n in n_subbands {
+            let k_sb = smearing_penalty_subband(summary.kappa1, n);
+            out.push(EllRecord {
+                ell,
+                n_subbands: n,
+                kappa1: summary.kappa1,
+                omega_s_sr: summary.omega_s_sr,
+                k_sp,
+                k_sp_subband: k_sb,
+                subband_inefficiency: k_sb / k_sp,
+                ell_centroid_shift: summary.ell_centroid_shift,
+            });
+        }
+        Ok(())
+    }
+
+    /// Every (ℓ, n) record, ℓ-major (see [`ell_records`]).
+    pub fn records(
+        &self,
+        ells: &[f64],
+        n_subbands: &[u32],
+    ) -> Result<Vec<EllRecord>, PhysicsError> {
+        if let Some(&bad) = n_subbands.iter().find(|&&n| n == 0) {
+            return Err(PhysicsError::OutOfRange {
+                parameter: "n_subbands",
+                value: f64::from(bad),
+                reason: "must be ≥ 1",
+            });
+        }
+        let mut out = Vec::with_capacity(ells.len() * n_subbands.len());
+        for &ell in ells {
+            self.push_records(ell, n_subbands, &mut out)?;
+        }
+        Ok(out)
+    }
+}
+
+impl Segment {
+    /// ∫_{ya}^{yb} (α + βy) e^{−c y²} dy in closed form (erf and Gaussian terms, with
+    /// cancellation-free differences; Taylor series at c y² → 0).
+    fn gauss_integral(&self, c: f64) -> f64 {
+        let Self {
+            ya,
+            yb,
+            alpha,
+            beta,
+        } = *self;
+        if c * ya.abs().max(yb.abs()).powi(2) < 1e-8 {
+            return alpha * (yb - ya) + 0.5 * beta * (yb * yb - ya * ya)
+                - c * (alpha * (yb.powi(3) - ya.powi(3)) / 3.0
+                    + beta * (yb.powi(4) - ya.powi(4)) / 4.0);
+        }
+        let r = c.sqrt();
+        let (a, b) = (r * ya, r * yb);
+        let erf_difference = if a >= 0.0 {
+            libm::erfc(a) - libm::erfc(b)
+        } else if b <= 0.0 {
+            libm::erfc(-b) - libm::erfc(-a)
+        } else {
+            libm::erf(b) - libm::erf(a)
+        };
+        let (p, q) = (a * a, b * b);
+        let exp_difference = if p <= q {
+            -(-p).exp() * (p - q).exp_m1()
+        } else {
+            (-q).exp() * (q - p).exp_m1()
+        };
+        alpha * PI.sqrt() / (2.0 * r) * erf_difference + beta / (2.0 * c) * exp_difference
+    }
+}
+
+/// Evaluates every (ℓ, n) pair, ℓ-major. Errors on ℓ < 0 or n = 0.
+pub fn ell_records(
+    instrument: &Instrument,
+    ells: &[f64],
+    n_subbands: &[u32],
+    model: KernelModel,
+) -> Result<Vec<EllRecord>, PhysicsError> {
+    EllEvaluator::new(instrument, model)?.records(ells, n_subbands)
+}
+
+/// One sample of a longitudinal kernel profile along u0 (rows of `kernels.parquet`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct KernelProfileRow {
+    /// Reference multipole ℓ0 = 2π|u0|.
+    pub ell0: f64,
+    /// Position along u0: |w| / |u0| (w parallel to u0).
+    pub w_over_u0: f64,
+    /// `monochromatic`, `approximate` or `refined`.
+    pub kernel: &'static str,
+    /// Kernel value normalised to the monochromatic peak Ω.
+    pub value: f64,
+}
+
+/// Longitudinal profiles of the three kernels at each ℓ0, on `n_points` samples of
+/// w/u0 spanning the kernel's support.
+///
+/// The span is 1 ± (half band extent + 5 beam σ), the beam σ in w/u0 being
+/// 1/(|u0|√(2πΩ)); half band extent 4σ_ν/ν0 (Gaussian), b/2 (top-hat) or the table's
+/// reach. Rows are ℓ0-major, then w/u0, then kernel. Errors on ℓ0 ≤ 0 or n_points < 2.
+pub fn kernel_profiles(
+    instrument: &Instrument,
+    ell0: &[f64],
+    n_points: usize,
+) -> Result<Vec<KernelProfileRow>, PhysicsError> {
+    if n_points < 2 {
+        return Err(PhysicsError::OutOfRange {
+            parameter: "n_points",
+            value: n_points as f64,
+            reason: "must be ≥ 2",
+        });
+    }
+    let approximate = EllEvaluator::new(instrument, KernelModel::Approximate)?;
+    let refined = EllEvaluator::new(instrument, KernelModel::Refined)?;
+    let omega = instrument.beam.omega_sr;
+    let band_reach = match &instrument.bandpass {
+        Bandpass::Gaussian { .. } => 4.0 * instrument.bandpass.sigma_x().unwrap_or(0.0),
+        Bandpass::TopHat { bandwidth } => 0.5 * bandwidth,
+        Bandpass::Tabulated { x, .. } => (1.0 - x[0]).max(x[x.len() - 1] - 1.0),
+    };
+    let mut rows = Vec::with_capacity(ell0.len() * n_points * 3);
+    for &ell in ell0 {
+        check_positive("ell0", ell)?;
+        let u0 = ell / (2.0 * PI);
+        let reach = band_reach + 5.0 / (u0 * (2.0 * PI * omega).sqrt());
+        for i in 0..n_points {
+            let t = 1.0 - reach + 2.0 * reach * i as f64 / (n_points - 1) as f64;
+            let wp = u0 * (1.0 - t);
+            let values = [
+                ("monochromatic", (-PI * omega * wp * wp).exp()),
+                (
+                    "approximate",
+                    approximate.longitudinal_profile(ell, t)? / omega,
+                ),
+                ("refined", refined.longitudinal_profile(ell, t)? / omega),
+            ];
+            rows.extend(values.into_iter().map(|(kernel, value)| KernelProfileRow {
+                ell0: ell,
+                w_over_u0: t,
+                kernel,
+                value,
+            }));
+        }
+    }
+    Ok(rows)
+}

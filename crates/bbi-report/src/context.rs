@@ -1,0 +1,143 @@
+//! The serializable report context that templates render (and `--dump-context` writes).
+
+use serde::Serialize;
+
+/// The whole report.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReportContext {
+    /// Page title.
+    pub title: String,
+    /// Sweep name (from the spec, else the folder name).
+    pub sweep_name: String,
+    /// When the report was generated (UTC, ISO 8601).
+    pub generated_at: String,
+    /// Settings that shaped the headline numbers.
+    pub settings: Settings,
+    /// Sections 1–7, in order.
+    pub sections: Vec<Section>,
+}
+
+/// Report settings echoed in the report.
+#[derive(Debug, Clone, Serialize)]
+pub struct Settings {
+    /// Requested reference multipole.
+    pub reference_ell: f64,
+    /// Reference multipole actually used (nearest on the ℓ grid), when the grid exists.
+    pub reference_ell_used: Option<f64>,
+    /// Leakage threshold for the sub-band requirement.
+    pub leakage_threshold: f64,
+    /// One line for the page header: reference ℓ and threshold, formatted.
+    pub summary_line: String,
+}
+
+/// One numbered section.
+#[derive(Debug, Clone, Serialize)]
+pub struct Section {
+    /// 1-based section number.
+    pub number: usize,
+    /// HTML anchor.
+    pub id: String,
+    /// Heading.
+    pub title: String,
+    /// One-paragraph plain-language reading; empty when the data is absent.
+    pub reading: String,
+    /// One line saying why the section is empty, when its data is absent.
+    pub absent: Option<String>,
+    /// Key figures as label/value pairs.
+    pub facts: Vec<Fact>,
+    /// Tables shown directly (not under a figure).
+    pub tables: Vec<Table>,
+    /// Figures, each with its own collapsible table.
+    pub figures: Vec<Figure>,
+    /// A verbatim block (the spec in the provenance section).
+    pub code: Option<Code>,
+}
+
+impl Section {
+    /// An empty section.
+    pub fn new(number: usize, id: &str, title: &str) -> Self {
+        Self {
+            number,
+            id: id.to_string(),
+            title: title.to_string(),
+            reading: String::new(),
+            absent: None,
+            facts: Vec::new(),
+            tables: Vec::new(),
+            figures: Vec::new(),
+            code: None,
+        }
+    }
+
+    /// A section whose data is absent, with the one-line reason.
+    pub fn absent(number: usize, id: &str, title: &str, why: impl Into<String>) -> Self {
+        let mut s = Self::new(number, id, title);
+        s.absent = Some(why.into());
+        s
+    }
+}
+
+/// A labelled value.
+#[derive(Debug, Clone, Serialize)]
+pub struct Fact {
+    /// What it is.
+    pub label: String,
+    /// Its value, formatted with unit.
+    pub value: String,
+}
+
+impl Fact {
+    /// A fact from anything displayable.
+    pub fn new(label: impl Into<String>, value: impl std::fmt::Display) -> Self {
+        Self {
+            label: label.into(),
+            value: value.to_string(),
+        }
+    }
+}
+
+/// A table of formatted cells.
+#[derive(Debug, Clone, Serialize)]
+pub struct Table {
+    /// Caption.
+    pub caption: String,
+    /// Header cells.
+    pub columns: Vec<String>,
+    /// Body rows, each as long as `columns`.
+    pub rows: Vec<Vec<String>>,
+}
+
+impl Table {
+    /// An empty table with a caption and column names.
+    pub fn new(caption: impl Into<String>, columns: &[&str]) -> Self {
+        Self {
+            caption: caption.into(),
+            columns: columns.iter().map(ToString::to_string).collect(),
+            rows: Vec::new(),
+        }
+    }
+}
+
+/// A figure: an SVG file plus the table of its numbers.
+#[derive(Debug, Clone, Serialize)]
+pub struct Figure {
+    /// Unique id (also the SVG file stem).
+    pub id: String,
+    /// SVG file name beside the report.
+    pub file: String,
+    /// Short title.
+    pub title: String,
+    /// What is plotted (configuration, line styles).
+    pub caption: String,
+    /// The plotted numbers.
+    pub table: Table,
+}
+
+/// A verbatim text block.
+#[derive(Debug, Clone, Serialize)]
+pub struct Code {
+    /// What it is.
+    pub label: String,
+    /// The text.
+    pub text: String,
+}

@@ -1,0 +1,227 @@
+//! Locating and scanning the Parquet tables of a results folder (merged or sharded).
+
+use std::fs::File;
+use std::path::{Path, PathBuf};
+
+use polars::prelude::*;
+
+use crate::columns as c;
+use crate::error::{ReportError, Result};
+
+/// One of the results-store tables.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TableKind {
+    /// `points.parquet`: one row per grid point.
+    Points,
+    /// `ell.parquet`: analytic quantities per (point, ℓ).
+    Ell,
+    /// `kernels.parquet`: kernel profiles.
+    Kernels,
+    /// `mc_spectra.parquet`: Monte-Carlo spectra.
+    McSpectra,
+}
+
+impl TableKind {
+    fn file_name(self) -> String {
+        use bbi_sweep::schema::Table;
+        match self {
+            Self::Points => Table::Points,
+            Self::Ell => Table::Ell,
+            Self::Kernels => Table::Kernels,
+            Self::McSpectra => Table::McSpectra,
+        }
+        .file_name()
+    }
+}
+
+/// The tables of one sweep, possibly spread over several shard folders.
+#[derive(Debug, Clone)]
+pub struct Dataset {
+    /// Folders given by the user.
+    pub roots: Vec<PathBuf>,
+    /// Folders that hold a `points.parquet` (one per shard, or one for a merged dataset).
+    pub parts: Vec<PathBuf>,
+    /// File key-value metadata of the first `points.parquet`, in file order.
+    pub metadata: Vec<(String, String)>,
+    /// Distinct `bbi.spec_hash` values over the parts (more than one means mixed sweeps).
+    pub spec_hashes: Vec<String>,
+}
+
+impl Dataset {
+    /// Finds the tables under `roots`: each root either holds the tables itself (a merged
+    /// dataset or one shard) or holds shard sub-folders that do.
+    pub fn open(roots: &[PathBuf]) -> Result<Self> {
+        let mut parts = Vec::new();
+        for root in roots {
+            if !root.is_dir() {
+                return Err(ReportError::NotAFolder { path: root.clone() });
+            }
+            let found = find_parts(root)?;
+            if found.is_empty() {
+                return Err(ReportError::NoResults { path: root.clone() });
+            }
+            parts.extend(found);
+        }
+        let mut metadata = Vec::new();
+        let mut spec_hashes: Vec<String> = Vec::new();
+        for (i, part) in parts.iter().enumerate() {
+            let kv = read_key_value_metadata(&part.join(TableKind::Points.file_name()))?;
+            if let Some((_, hash)) = kv.iter().find(|(k, _)| k == c::META_SPEC_HASH)
+                && !spec_hashes.contains(hash)
+            {
+                spec_hashes.push(hash.clone());
+            }
+            if i == 0 {
+                metadata = kv;
+            }
+        }
+        Ok(Self {
+            roots: roots.to_vec(),
+            parts,
+            metadata,
+            spec_hashes,
+        })
+    }
+
+    /// Value of one file metadata key.
+    pub fn meta(&self, key: &str) -> Option<&str> {
+        self.metadata
+            .iter()
+            .find(|(k, _)| k == key)
+            .map(|(_, v)| v.as_str())
+    }
+
+    /// Files of one table over all parts; empty when the table was not written.
+    pub fn files(&self, table: TableKind) -> Vec<PathBuf> {
+        self.parts
+            .iter()
+            .map(|p| p.join(table.file_name()))
+            .filter(|p| p.is_file())
+            .collect()
+    }
+
+    /// Lazy scan of one table over all its files (shards concatenated), or `None` when
+    /// no part has it.
+    pub fn scan(&self, table: TableKind) -> Result<Option<LazyFrame>> {
+        let files = self.files(table);
+        if files.is_empty() {
+            return Ok(None);
+        }
+        let scans = files
+            .iter()
+            .map(|f| {
+                LazyFrame::scan_parquet(
+                    PlRefPath::new(f.to_string_lossy().as_ref()),
+                    ScanArgsParquet::default(),
+                )
+                .map_err(|source| ReportError::Table {
+                    table: f.display().to_string(),
+                    source,
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let lf = if scans.len() == 1 {
+            scans.into_iter().next().expect("one scan")
+        } else {
+            concat(scans, UnionArgs::default()).map_err(|source| self.table_error(table, source))?
+        };
+        Ok(Some(lf))
+    }
+
+    /// Runs a query and wraps its error with the table's file names.
+    pub fn collect(&self, table: TableKind, query: LazyFrame) -> Result<DataFrame> {
+        query
+            .collect()
+            .map_err(|source| self.table_error(table, source))
+    }
+
+    /// Column names of a table (from the Parquet schema, without reading data).
+    pub fn columns(&self, table: TableKind) -> Result<Vec<String>> {
+        let Some(mut lf) = self.scan(table)? else {
+            return Ok(Vec::new());
+        };
+        let schema = lf
+            .collect_schema()
+            .map_err(|source| self.table_error(table, source))?;
+        Ok(schema.iter_names().map(ToString::to_string).collect())
+    }
+
+    fn table_error(&self, table: TableKind, source: PolarsError) -> ReportError {
+        let names: Vec<String> = self
+            .files(table)
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect();
+        ReportError::Table {
+            table: names.join(", "),
+            source,
+        }
+    }
+}
+
+/// `root` itself when it holds `points.parquet`, otherwise its sub-folders that do (sorted).
+fn find_parts(root: &Path) -> Result<Vec<PathBuf>> {
+    if root.join(TableKind::Points.file_name()).is_file() {
+        return Ok(vec![root.to_path_buf()]);
+    }
+    let io = |source| ReportError::Io {
+        path: root.to_path_buf(),
+        source,
+    };
+    let mut parts = Vec::new();
+    for entry in std::fs::read_dir(root).map_err(io)? {
+        let path = entry.map_err(io)?.path();
+        if path.join(TableKind::Points.file_name()).is_file() {
+            parts.push(path);
+        }
+    }
+    parts.sort();
+    Ok(parts)
+}
+
+fn read_key_value_metadata(path: &Path) -> Result<Vec<(String, String)>> {
+    let file = File::open(path).map_err(|source| ReportError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut reader = ParquetReader::new(file);
+    let meta = reader.get_metadata().map_err(|source| ReportError::Table {
+        table: path.display().to_string(),
+        source,
+    })?;
+    Ok(meta
+        .key_value_metadata
+        .iter()
+        .flatten()
+        .map(|kv| (kv.key.clone(), kv.value.clone().unwrap_or_default()))
+        .collect())
+}
+
+/// A column as `f64` (any numeric type is cast; nulls become NaN).
+pub fn f64_column(df: &DataFrame, name: &str) -> PolarsResult<Vec<f64>> {
+    let col = df.column(name)?.cast(&DataType::Float64)?;
+    Ok(col.f64()?.iter().map(|v| v.unwrap_or(f64::NAN)).collect())
+}
+
+/// A column as strings (any type is cast; nulls become empty strings).
+pub fn str_column(df: &DataFrame, name: &str) -> PolarsResult<Vec<String>> {
+    let col = df.column(name)?.cast(&DataType::String)?;
+    Ok(col
+        .str()?
+        .iter()
+        .map(|v| v.unwrap_or_default().to_string())
+        .collect())
+}
+
+/// `col(name)` cast to `f64`, so that integer and float encodings compare alike.
+pub fn num(name: &str) -> Expr {
+    col(name).cast(DataType::Float64)
+}
+
+/// Rows whose column `name` equals `value` within a relative 1e-9 (grid values are floats).
+pub fn near(name: &str, value: f64) -> Expr {
+    let tol = 1e-9 * value.abs().max(1.0);
+    num(name)
+        .gt_eq(lit(value - tol))
+        .and(num(name).lt_eq(lit(value + tol)))
+}

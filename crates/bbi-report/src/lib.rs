@@ -1,0 +1,26 @@
+//! Design-review reports of bbi results folders.
+//!
+//! [`Dataset::open`] finds the Parquet tables of a sweep (merged, or sharded over several
+//! folders); [`build`] aggregates each section's numbers with polars lazy queries (the
+//! report never recomputes physics), renders the figures to SVG with plotters and returns
+//! a serializable [`ReportContext`]; [`Templates`] renders it through the minijinja
+//! templates of `templates/` and [`write_report`] writes `index.html` (self-contained),
+//! `report.md`, the SVGs and optionally `context.json`.
+
+mod columns;
+mod context;
+mod dataset;
+mod error;
+mod format;
+mod options;
+mod plot;
+mod render;
+mod sections;
+
+pub use context::{Code, Fact, Figure, ReportContext, Section, Settings, Table};
+pub use dataset::{Dataset, TableKind};
+pub use error::{ReportError, Result};
+pub use options::{Invocation, ReportOptions, iso8601, utc_now};
+pub use plot::{Axis, Band, HLine, Plot, Rgb, Series, Stroke, palette, render_svg};
+pub use render::{Formats, Templates, write_report};
+pub use sections::{Svg, build};

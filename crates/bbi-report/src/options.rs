@@ -1,0 +1,118 @@
+//! What the caller decides: reference multipole, leakage threshold, invocation details.
+
+use crate::error::{ReportError, Result};
+
+/// How the report is run; the binary fills [`Invocation`] from its environment, tests
+/// fix it so that the output is reproducible.
+#[derive(Debug, Clone)]
+pub struct ReportOptions {
+    /// Multipole at which the bandwidth trade-off and the sub-band inefficiency are read
+    /// (the nearest ℓ of the grid is used).
+    pub reference_ell: f64,
+    /// Leakage below which a number of sub-bands counts as sufficient.
+    pub leakage_threshold: f64,
+    /// Who ran the report, where and when.
+    pub invocation: Invocation,
+}
+
+/// Details of the run that produced the report (provenance section).
+#[derive(Debug, Clone)]
+pub struct Invocation {
+    /// The command line, as typed.
+    pub command_line: String,
+    /// Threads available on the machine that rendered the report.
+    pub threads: usize,
+    /// Generation time, UTC ISO 8601.
+    pub generated_at: String,
+}
+
+impl ReportOptions {
+    /// Defaults: ℓ = 100 (the paper's Fig. 3 right) and leakage 1e-3.
+    pub fn new(invocation: Invocation) -> Self {
+        Self {
+            reference_ell: 100.0,
+            leakage_threshold: 1e-3,
+            invocation,
+        }
+    }
+
+    /// Checks the ranges of the numeric options.
+    pub fn validate(&self) -> Result<()> {
+        if !(self.reference_ell.is_finite() && self.reference_ell > 0.0) {
+            return Err(ReportError::InvalidOption {
+                option: "--reference-ell",
+                value: self.reference_ell.to_string(),
+                reason: "must be a positive multipole",
+            });
+        }
+        if !(self.leakage_threshold.is_finite() && self.leakage_threshold > 0.0) {
+            return Err(ReportError::InvalidOption {
+                option: "--leakage-threshold",
+                value: self.leakage_threshold.to_string(),
+                reason: "must be a positive number (a leakage ratio, e.g. 1e-3)",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Current UTC time as ISO 8601 (`2026-12-13T14:30:00Z`), without a date crate.
+pub fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    iso8601(secs)
+}
+
+/// Seconds since the Unix epoch as an ISO 8601 UTC timestamp (proleptic Gregorian).
+pub fn iso8601(unix_secs: u64) -> String {
+    let days = (unix_secs / 86_400) as i64;
+    let rem = unix_secs % 86_400;
+    // Civil-from-days (H. Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        (rem / 60) % 60,
+        rem % 60
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn iso_dates() {
+        assert_eq!(iso8601(0), "1970-01-01T00:00:00Z");
+        // 2000-02-29 12:34:56 UTC (leap day), from `date -u -d ... +%s`.
+        assert_eq!(iso8601(951_827_696), "2000-02-29T12:34:56Z");
+        assert_eq!(iso8601(1_797_120_000), "2026-12-13T00:00:00Z");
+    }
+
+    #[test]
+    fn rejects_bad_thresholds() {
+        let inv = Invocation {
+            command_line: String::new(),
+            threads: 1,
+            generated_at: String::new(),
+        };
+        let mut o = ReportOptions::new(inv);
+        assert!(o.validate().is_ok());
+        o.leakage_threshold = 0.0;
+        assert!(
+            o.validate()
+                .unwrap_err()
+                .to_string()
+                .contains("--leakage-threshold")
+        );
+    }
+}

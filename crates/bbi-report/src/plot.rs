@@ -1,0 +1,522 @@
+//! Figures as data (`Plot`) and their rendering to a standalone SVG string (plotters).
+
+use plotters::coord::Shift;
+use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+use crate::error::{ReportError, Result};
+use crate::format::{integer_tick, tick};
+
+/// Pixel size of every figure (the SVG has a viewBox, so pages scale it).
+const WIDTH: u32 = 900;
+const HEIGHT: u32 = 440;
+const FONT: &str = "sans-serif";
+/// Rough width of one legend character at 13 px (plotters' built-in metrics are similar).
+const LEGEND_CHAR_PX: u32 = 8;
+
+/// An RGB colour.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Rgb(pub u8, pub u8, pub u8);
+
+/// Near-black, for reference curves (monochromatic kernel, input spectra).
+pub const INK: Rgb = Rgb(30, 30, 30);
+
+/// The i-th colour of a colour-blind-friendly categorical palette (Tableau 10), cycling.
+pub fn palette(i: usize) -> Rgb {
+    const P: [Rgb; 10] = [
+        Rgb(78, 121, 167),
+        Rgb(242, 142, 43),
+        Rgb(225, 87, 89),
+        Rgb(118, 183, 178),
+        Rgb(89, 161, 79),
+        Rgb(237, 201, 72),
+        Rgb(176, 122, 161),
+        Rgb(255, 157, 167),
+        Rgb(156, 117, 95),
+        Rgb(186, 176, 172),
+    ];
+    P[i % P.len()]
+}
+
+/// How a series is stroked.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stroke {
+    /// Continuous line.
+    Solid,
+    /// Long dashes.
+    Dashed,
+    /// Dots.
+    Dotted,
+    /// Markers only.
+    None,
+}
+
+/// One curve.
+#[derive(Debug, Clone)]
+pub struct Series {
+    /// Legend text.
+    pub label: String,
+    /// Colour.
+    pub color: Rgb,
+    /// Line style.
+    pub stroke: Stroke,
+    /// Marker radius in px (0: no markers).
+    pub marker: u32,
+    /// (x, y) points in drawing order.
+    pub points: Vec<(f64, f64)>,
+    /// Legend text (`label` by default; `None` leaves it out, so that a repeated style,
+    /// e.g. several black reference curves, is listed once).
+    pub legend: Option<String>,
+}
+
+impl Series {
+    /// A line without markers.
+    pub fn line(
+        label: impl Into<String>,
+        color: Rgb,
+        stroke: Stroke,
+        points: Vec<(f64, f64)>,
+    ) -> Self {
+        let label = label.into();
+        Self {
+            legend: Some(label.clone()),
+            label,
+            color,
+            stroke,
+            marker: 0,
+            points,
+        }
+    }
+
+    /// Sets the legend text; `None` leaves the series out of the legend.
+    #[must_use]
+    pub fn with_legend(mut self, legend: Option<String>) -> Self {
+        self.legend = legend;
+        self
+    }
+
+    /// Adds markers of radius `px`.
+    #[must_use]
+    pub fn with_markers(mut self, px: u32) -> Self {
+        self.marker = px;
+        self
+    }
+}
+
+/// A filled band between two curves sampled at the same x.
+#[derive(Debug, Clone)]
+pub struct Band {
+    /// Legend text.
+    pub label: String,
+    /// Fill colour (drawn translucent).
+    pub color: Rgb,
+    /// (x, lower, upper).
+    pub points: Vec<(f64, f64, f64)>,
+}
+
+/// One axis.
+#[derive(Debug, Clone)]
+pub struct Axis {
+    /// Label with unit.
+    pub label: String,
+    /// Logarithmic scale.
+    pub log: bool,
+    /// Only integer values are meaningful (ticks between them stay blank).
+    pub integer: bool,
+}
+
+impl Axis {
+    /// A linear axis.
+    pub fn linear(label: impl Into<String>) -> Self {
+        Self {
+            label: label.into(),
+            log: false,
+            integer: false,
+        }
+    }
+
+    /// A logarithmic axis.
+    pub fn log(label: impl Into<String>) -> Self {
+        Self {
+            log: true,
+            ..Self::linear(label)
+        }
+    }
+
+    /// A linear axis of counts.
+    pub fn integer(label: impl Into<String>) -> Self {
+        Self {
+            integer: true,
+            ..Self::linear(label)
+        }
+    }
+
+    /// Tick label; on a linear axis, rounding noise around zero prints as 0.
+    fn tick(&self, v: f64, span: f64) -> String {
+        if self.integer {
+            integer_tick(v)
+        } else if !self.log && v.abs() < 1e-9 * span {
+            "0".to_string()
+        } else {
+            tick(v)
+        }
+    }
+}
+
+/// A horizontal reference line across the plot.
+#[derive(Debug, Clone)]
+pub struct HLine {
+    /// Legend text.
+    pub label: String,
+    /// y value.
+    pub y: f64,
+    /// Colour.
+    pub color: Rgb,
+    /// Shade the region below the line (e.g. "inefficiency < 1").
+    pub shade_below: bool,
+}
+
+/// Everything needed to draw one figure.
+#[derive(Debug, Clone)]
+pub struct Plot {
+    /// Title drawn above the chart.
+    pub title: String,
+    /// Horizontal axis.
+    pub x: Axis,
+    /// Vertical axis.
+    pub y: Axis,
+    /// Curves.
+    pub series: Vec<Series>,
+    /// Filled bands, drawn first.
+    pub bands: Vec<Band>,
+    /// Reference lines.
+    pub hlines: Vec<HLine>,
+}
+
+impl Plot {
+    /// An empty plot with a title and axes.
+    pub fn new(title: impl Into<String>, x: Axis, y: Axis) -> Self {
+        Self {
+            title: title.into(),
+            x,
+            y,
+            series: Vec::new(),
+            bands: Vec::new(),
+            hlines: Vec::new(),
+        }
+    }
+}
+
+/// Renders a plot to a standalone SVG document.
+pub fn render_svg(id: &str, plot: &Plot) -> Result<String> {
+    let (xlo, xhi) = data_range(xs(plot), plot.x.log);
+    let (ylo, yhi) = data_range(ys(plot), plot.y.log);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT)).into_drawing_area();
+        let err = |e: &dyn std::fmt::Display| ReportError::Plot {
+            figure: id.to_string(),
+            message: e.to_string(),
+        };
+        root.fill(&WHITE).map_err(|e| err(&e))?;
+        let longest = legend_entries(plot)
+            .map(|(label, _)| label.chars().count() as u32)
+            .max()
+            .unwrap_or(0);
+        let legend_width = (longest * LEGEND_CHAR_PX + 50).clamp(120, 300);
+        let (chart_area, legend_area) = root.split_horizontally(WIDTH - legend_width);
+        let drawn = match (plot.x.log, plot.y.log) {
+            (false, false) => draw_chart(&chart_area, plot, xlo..xhi, ylo..yhi),
+            (true, false) => draw_chart(&chart_area, plot, (xlo..xhi).log_scale(), ylo..yhi),
+            (false, true) => draw_chart(&chart_area, plot, xlo..xhi, (ylo..yhi).log_scale()),
+            (true, true) => draw_chart(
+                &chart_area,
+                plot,
+                (xlo..xhi).log_scale(),
+                (ylo..yhi).log_scale(),
+            ),
+        };
+        drawn.map_err(|e| err(&e))?;
+        draw_legend(&legend_area, plot).map_err(|e| err(&e))?;
+        root.present().map_err(|e| err(&e))?;
+    }
+    Ok(svg)
+}
+
+fn xs(plot: &Plot) -> Vec<f64> {
+    let mut v: Vec<f64> = plot
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.0))
+        .collect();
+    v.extend(plot.bands.iter().flat_map(|b| b.points.iter().map(|p| p.0)));
+    v
+}
+
+fn ys(plot: &Plot) -> Vec<f64> {
+    let mut v: Vec<f64> = plot
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1))
+        .collect();
+    v.extend(
+        plot.bands
+            .iter()
+            .flat_map(|b| b.points.iter().flat_map(|p| [p.1, p.2])),
+    );
+    v.extend(plot.hlines.iter().map(|h| h.y));
+    v
+}
+
+/// Padded range of the finite (and, on a log axis, positive) values.
+fn data_range(values: Vec<f64>, log: bool) -> (f64, f64) {
+    let usable = values
+        .into_iter()
+        .filter(|v| v.is_finite() && (!log || *v > 0.0));
+    let (lo, hi) = usable.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    });
+    if !lo.is_finite() {
+        return if log { (0.1, 10.0) } else { (0.0, 1.0) };
+    }
+    if log {
+        let (lo, hi) = if hi / lo < 1.5 {
+            (lo / 1.5, hi * 1.5)
+        } else {
+            (lo, hi)
+        };
+        let pad = (hi / lo).powf(0.05);
+        (lo / pad, hi * pad)
+    } else {
+        let span = if hi > lo {
+            hi - lo
+        } else {
+            lo.abs().max(1.0) * 0.1
+        };
+        (lo - 0.05 * span, hi + 0.05 * span)
+    }
+}
+
+fn rgb(c: Rgb) -> RGBColor {
+    RGBColor(c.0, c.1, c.2)
+}
+
+/// Points that a log axis can show.
+fn visible(points: &[(f64, f64)], plot: &Plot) -> Vec<(f64, f64)> {
+    points
+        .iter()
+        .copied()
+        .filter(|(x, y)| {
+            x.is_finite() && y.is_finite() && (!plot.x.log || *x > 0.0) && (!plot.y.log || *y > 0.0)
+        })
+        .collect()
+}
+
+fn draw_chart<X, Y>(
+    area: &DrawingArea<SVGBackend, Shift>,
+    plot: &Plot,
+    x: X,
+    y: Y,
+) -> std::result::Result<(), String>
+where
+    X: AsRangedCoord<Value = f64>,
+    Y: AsRangedCoord<Value = f64>,
+    X::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    Y::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let e = |e: &dyn std::fmt::Display| e.to_string();
+    let mut chart = ChartBuilder::on(area)
+        .caption(
+            &plot.title,
+            (FONT, 17).into_font().color(&RGBColor(20, 20, 20)),
+        )
+        .margin(12)
+        .x_label_area_size(48)
+        .y_label_area_size(72)
+        .build_cartesian_2d(x, y)
+        .map_err(|x| e(&x))?;
+    let (x_range, y_range) = (chart.x_range(), chart.y_range());
+    chart
+        .configure_mesh()
+        .x_desc(plot.x.label.as_str())
+        .y_desc(plot.y.label.as_str())
+        .x_label_formatter(&|v| plot.x.tick(*v, x_range.end - x_range.start))
+        .y_label_formatter(&|v| plot.y.tick(*v, y_range.end - y_range.start))
+        .label_style((FONT, 13))
+        .axis_desc_style((FONT, 14))
+        .bold_line_style(RGBColor(225, 225, 225))
+        .light_line_style(RGBColor(244, 244, 244))
+        .axis_style(RGBColor(90, 90, 90))
+        .x_labels(8)
+        .y_labels(8)
+        .draw()
+        .map_err(|x| e(&x))?;
+
+    for h in plot.hlines.iter().filter(|h| h.shade_below) {
+        let bottom = y_range.start;
+        chart
+            .draw_series(std::iter::once(Polygon::new(
+                vec![
+                    (x_range.start, bottom),
+                    (x_range.end, bottom),
+                    (x_range.end, h.y),
+                    (x_range.start, h.y),
+                ],
+                rgb(h.color).mix(0.12).filled(),
+            )))
+            .map_err(|x| e(&x))?;
+    }
+    for band in &plot.bands {
+        let mut outline: Vec<(f64, f64)> = band.points.iter().map(|p| (p.0, p.1)).collect();
+        outline.extend(band.points.iter().rev().map(|p| (p.0, p.2)));
+        let outline = visible(&outline, plot);
+        chart
+            .draw_series(std::iter::once(Polygon::new(
+                outline,
+                rgb(band.color).mix(0.22).filled(),
+            )))
+            .map_err(|x| e(&x))?;
+    }
+    for h in &plot.hlines {
+        let style = rgb(h.color).stroke_width(1);
+        chart
+            .draw_series(DashedLineSeries::new(
+                vec![(x_range.start, h.y), (x_range.end, h.y)],
+                6,
+                4,
+                style,
+            ))
+            .map_err(|x| e(&x))?;
+    }
+    for s in &plot.series {
+        let pts = visible(&s.points, plot);
+        let style = rgb(s.color).stroke_width(2);
+        match s.stroke {
+            Stroke::Solid => chart
+                .draw_series(LineSeries::new(pts.clone(), style))
+                .map(|_| ()),
+            Stroke::Dashed => chart
+                .draw_series(DashedLineSeries::new(pts.clone(), 8, 5, style))
+                .map(|_| ()),
+            Stroke::Dotted => chart
+                .draw_series(DashedLineSeries::new(pts.clone(), 2, 4, style))
+                .map(|_| ()),
+            Stroke::None => Ok(()),
+        }
+        .map_err(|x| e(&x))?;
+        if s.marker > 0 {
+            let color = rgb(s.color);
+            chart
+                .draw_series(
+                    pts.iter()
+                        .map(|p| Circle::new(*p, s.marker, color.filled())),
+                )
+                .map_err(|x| e(&x))?;
+        }
+    }
+    Ok(())
+}
+
+/// What a legend row shows.
+enum Swatch {
+    Line(Rgb, Stroke, u32),
+    Fill(Rgb),
+}
+
+fn legend_entries(plot: &Plot) -> impl Iterator<Item = (&str, Swatch)> {
+    let series = plot.series.iter().filter_map(|s| {
+        let text = s.legend.as_deref().filter(|t| !t.is_empty())?;
+        Some((text, Swatch::Line(s.color, s.stroke, s.marker)))
+    });
+    let bands = plot
+        .bands
+        .iter()
+        .filter(|b| !b.label.is_empty())
+        .map(|b| (b.label.as_str(), Swatch::Fill(b.color)));
+    let hlines = plot
+        .hlines
+        .iter()
+        .filter(|h| !h.label.is_empty())
+        .map(|h| (h.label.as_str(), Swatch::Line(h.color, Stroke::Dashed, 0)));
+    series.chain(bands).chain(hlines)
+}
+
+fn draw_legend(
+    area: &DrawingArea<SVGBackend, Shift>,
+    plot: &Plot,
+) -> std::result::Result<(), String> {
+    let e = |e: &dyn std::fmt::Display| e.to_string();
+    let row = 21;
+    let top = 44;
+    let text = TextStyle::from((FONT, 13).into_font())
+        .color(&RGBColor(40, 40, 40))
+        .pos(Pos::new(HPos::Left, VPos::Center));
+    for (i, (label, swatch)) in legend_entries(plot).enumerate() {
+        let y = top + row * i as i32;
+        let (x0, x1) = (6, 34);
+        match swatch {
+            Swatch::Fill(c) => area
+                .draw(&Rectangle::new(
+                    [(x0, y - 5), (x1, y + 5)],
+                    rgb(c).mix(0.3).filled(),
+                ))
+                .map_err(|x| e(&x))?,
+            Swatch::Line(c, stroke, marker) => {
+                let style = rgb(c).stroke_width(2);
+                let segments: Vec<(i32, i32)> = match stroke {
+                    Stroke::Solid => vec![(x0, x1)],
+                    Stroke::Dashed => vec![(x0, x0 + 10), (x0 + 16, x0 + 26)],
+                    Stroke::Dotted => (0..5).map(|k| (x0 + 6 * k, x0 + 6 * k + 2)).collect(),
+                    Stroke::None => vec![],
+                };
+                for (a, b) in segments {
+                    area.draw(&PathElement::new(vec![(a, y), (b, y)], style))
+                        .map_err(|x| e(&x))?;
+                }
+                if marker > 0 {
+                    area.draw(&Circle::new(
+                        (i32::midpoint(x0, x1), y),
+                        marker.min(5),
+                        rgb(c).filled(),
+                    ))
+                    .map_err(|x| e(&x))?;
+                }
+            }
+        }
+        area.draw(&Text::new(label.to_string(), (x1 + 8, y), text.clone()))
+            .map_err(|x| e(&x))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn svg_has_title_labels_and_one_path_per_line() {
+        let mut plot = Plot::new("K_sp", Axis::linear("multipole ℓ"), Axis::log("leakage"));
+        plot.series.push(Series::line(
+            "b = 20%",
+            palette(0),
+            Stroke::Solid,
+            vec![(1.0, 1e-3), (2.0, 1e-2), (3.0, 0.0)],
+        ));
+        let svg = render_svg("t", &plot).unwrap();
+        assert!(svg.starts_with("<svg"));
+        assert!(svg.contains("multipole ℓ"));
+        assert!(svg.contains("b = 20%"));
+        // The zero cannot be shown on a log axis: it is dropped, the line has two points.
+        assert!(svg.contains("<polyline"));
+    }
+
+    #[test]
+    fn ranges_pad_and_skip_non_positive_on_log_axes() {
+        let (lo, hi) = data_range(vec![0.0, 1e-4, 1e-2], true);
+        assert!(lo < 1e-4 && lo > 1e-5);
+        assert!(hi > 1e-2 && hi < 1e-1);
+        let (lo, hi) = data_range(vec![2.0, 2.0], false);
+        assert!(lo < 2.0 && hi > 2.0);
+    }
+}

@@ -1,0 +1,212 @@
+//! Section 6: Monte-Carlo validation, reconstructed vs input spectra and relative errors
+//! with the sample-variance bands (paper Figs. 5–7), for every MC point.
+
+use polars::prelude::*;
+
+use super::{Builder, group_indices};
+use crate::columns as c;
+use crate::context::{Fact, Section, Table};
+use crate::dataset::{TableKind, num};
+use crate::error::Result;
+use crate::format::sig;
+use crate::plot::{Axis, Band, Plot, Series, Stroke, palette};
+
+pub(crate) fn section(b: &mut Builder) -> Result<Section> {
+    const TITLE: &str = "Monte-Carlo validation";
+    let axes: Vec<String> = b.axes().map(|p| p.name.clone()).collect();
+    let keep: Vec<&str> = axes.iter().map(String::as_str).collect();
+    let Some(lf) = b.joined_with(TableKind::McSpectra, b.ok_points()?, &keep)? else {
+        return Ok(Section::absent(
+            6,
+            "mc",
+            TITLE,
+            "No Monte-Carlo spectra in this dataset (the sweep did not run the mc stage).",
+        ));
+    };
+    let df = b.collect(
+        TableKind::McSpectra,
+        lf.sort(
+            [c::POINT_ID, c::RECONSTRUCTION, c::SPECTRUM, c::ELL],
+            SortMultipleOptions::default(),
+        )
+        .with_columns([
+            num(c::ELL),
+            num(c::CL_IN),
+            num(c::CL_REC),
+            num(c::REL_ERR),
+            num(c::REL_ERR_EXPECTED),
+        ]),
+    )?;
+    let mut s = Section::new(6, "mc", TITLE);
+    if df.height() == 0 {
+        s.absent = Some("No completed point has Monte-Carlo spectra.".into());
+        return Ok(s);
+    }
+    let t = TableKind::McSpectra;
+    let id = b.strs(t, &df, c::POINT_ID)?;
+    let recon = b.strs(t, &df, c::RECONSTRUCTION)?;
+    let spectrum = b.strs(t, &df, c::SPECTRUM)?;
+    let ell = b.f64s(t, &df, c::ELL)?;
+    let cl_in = b.f64s(t, &df, c::CL_IN)?;
+    let cl_rec = b.f64s(t, &df, c::CL_REC)?;
+    let rel = b.f64s(t, &df, c::REL_ERR)?;
+    let expected = b.f64s(t, &df, c::REL_ERR_EXPECTED)?;
+    // Describe each run by the swept parameters that differ between MC runs.
+    let mut varying: Vec<(&str, Vec<String>)> = Vec::new();
+    for k in &keep {
+        let values = b.strs(t, &df, k)?;
+        if values.iter().any(|v| *v != values[0]) {
+            varying.push((k, values));
+        }
+    }
+
+    let mut summary = Table::new(
+        "Relative errors per point and spectrum, in units of the expected 1σ scatter",
+        &[
+            "point",
+            "configuration",
+            "reconstruction",
+            "spectrum",
+            "max |rel. error|/σ",
+            "ℓ bins within 2σ",
+        ],
+    );
+    let mut flagged = Vec::new();
+    let runs = group_indices((0..df.height()).map(|i| (id[i].clone(), recon[i].clone())));
+    for ((pid, rec), rows) in &runs {
+        let first = rows[0];
+        let config = varying
+            .iter()
+            .map(|(k, v)| format!("{k} = {}", v[first]))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let mut spectra: Vec<(String, Vec<usize>)> =
+            group_indices(rows.iter().map(|&i| spectrum[i].clone()))
+                .into_iter()
+                .map(|(name, local)| (name, local.into_iter().map(|j| rows[j]).collect()))
+                .collect();
+        spectra.sort_by_key(|(name, _)| spectrum_rank(name));
+        let positive = rows.iter().all(|&i| cl_in[i] > 0.0 && cl_rec[i] > 0.0);
+        let mut cls = Plot::new(
+            format!("Point {pid} ({rec}): input and reconstructed spectra"),
+            Axis::linear("multipole ℓ"),
+            if positive {
+                Axis::log("C_ℓ (μK²)")
+            } else {
+                Axis::linear("C_ℓ (μK²)")
+            },
+        );
+        let mut errs = Plot::new(
+            format!("Point {pid} ({rec}): relative error"),
+            Axis::linear("multipole ℓ"),
+            Axis::linear("(Ĉ_ℓ − C_ℓ) / C_ℓ"),
+        );
+        for (k, (name, idx)) in spectra.iter().enumerate() {
+            let color = palette(k);
+            cls.series.push(Series::line(
+                format!("{name} input"),
+                color,
+                Stroke::Solid,
+                idx.iter().map(|&i| (ell[i], cl_in[i])).collect(),
+            ));
+            cls.series.push(
+                Series::line(
+                    format!("{name} reconstructed"),
+                    color,
+                    Stroke::None,
+                    idx.iter().map(|&i| (ell[i], cl_rec[i])).collect(),
+                )
+                .with_markers(4),
+            );
+            errs.series.push(
+                Series::line(
+                    name.clone(),
+                    color,
+                    Stroke::Dotted,
+                    idx.iter().map(|&i| (ell[i], rel[i])).collect(),
+                )
+                .with_markers(4),
+            );
+            let ratios: Vec<f64> = idx.iter().map(|&i| rel[i].abs() / expected[i]).collect();
+            let max = ratios.iter().copied().fold(0.0, f64::max);
+            let within = ratios.iter().filter(|r| **r <= 2.0).count();
+            if (within as f64) < 0.9 * ratios.len() as f64 {
+                flagged.push(format!("point {pid} {rec} {name}"));
+            }
+            summary.rows.push(vec![
+                pid.clone(),
+                config.clone(),
+                rec.clone(),
+                name.clone(),
+                sig(max, 3),
+                format!("{within}/{}", ratios.len()),
+            ]);
+        }
+        // σ per ℓ: the expected scatter of the first spectrum (1/√N_maps, the same for all).
+        let sigma: Vec<(f64, f64)> = spectra
+            .first()
+            .map(|(_, idx)| idx.iter().map(|&i| (ell[i], expected[i])).collect())
+            .unwrap_or_default();
+        errs.bands.push(Band {
+            label: "±2σ".into(),
+            color: palette(5),
+            points: sigma.iter().map(|&(l, e)| (l, -2.0 * e, 2.0 * e)).collect(),
+        });
+        errs.bands.push(Band {
+            label: "±1σ".into(),
+            color: palette(4),
+            points: sigma.iter().map(|&(l, e)| (l, -e, e)).collect(),
+        });
+        let config_note = if config.is_empty() {
+            String::new()
+        } else {
+            format!(" {config}.")
+        };
+        let slug = format!("p{pid}-{rec}");
+        b.add_figure(
+            &mut s,
+            &format!("{slug}-spectra"),
+            &cls,
+            format!("Lines: input spectra; dots: Monte-Carlo reconstruction.{config_note}"),
+        )?;
+        b.add_figure(
+            &mut s,
+            &format!("{slug}-relerr"),
+            &errs,
+            format!(
+                "Green and yellow bands: expected 1σ and 2σ sample-variance scatter.{config_note}"
+            ),
+        )?;
+    }
+    s.facts.push(Fact::new(
+        "Monte-Carlo runs (point × reconstruction)",
+        runs.len(),
+    ));
+    s.reading = format!(
+        "Each Monte-Carlo point simulates skies, observes them with the bolometric \
+         interferometer, reconstructs the visibilities and re-estimates the power spectra. A \
+         faithful instrument and reconstruction give relative errors that scatter inside the \
+         green band (1σ, set by the finite number of simulated skies) and leave the yellow band \
+         (2σ) rarely. {}",
+        if flagged.is_empty() {
+            "All runs here stay within 2σ in at least 90% of the ℓ bins.".to_string()
+        } else {
+            format!(
+                "Runs with more than 10% of ℓ bins outside 2σ (a bias, typically polarization \
+                 contaminated by intensity): {}.",
+                flagged.join(", ")
+            )
+        }
+    );
+    s.tables.push(summary);
+    Ok(s)
+}
+
+/// TT, EE, BB first (the paper's order), then the cross spectra, then anything else.
+fn spectrum_rank(name: &str) -> usize {
+    const ORDER: [&str; 6] = ["TT", "EE", "BB", "TE", "TB", "EB"];
+    ORDER
+        .iter()
+        .position(|s| s.eq_ignore_ascii_case(name))
+        .unwrap_or(ORDER.len())
+}

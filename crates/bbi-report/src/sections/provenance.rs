@@ -1,0 +1,131 @@
+//! Section 7: provenance (file metadata, the spec, the command line, wall-time statistics).
+
+use super::Builder;
+use crate::columns as c;
+use crate::context::{Code, Fact, Section, Table};
+use crate::dataset::{TableKind, num};
+use crate::error::Result;
+use crate::format::sig;
+
+/// Longest metadata value shown in the table (the spec has its own block).
+const MAX_VALUE_CHARS: usize = 160;
+
+pub(crate) fn section(b: &mut Builder) -> Result<Section> {
+    let mut s = Section::new(7, "provenance", "Provenance");
+    let meta = |key: &str| b.ds.meta(key).unwrap_or("not recorded").to_string();
+    s.facts.push(Fact::new("Sweep", b.sweep_name()));
+    s.facts
+        .push(Fact::new("bbi version (sweep)", meta(c::META_VERSION)));
+    s.facts
+        .push(Fact::new("git sha (sweep)", meta(c::META_GIT_SHA)));
+    s.facts.push(Fact::new(
+        "Spec hash",
+        match b.ds.spec_hashes.len() {
+            0 => "not recorded".to_string(),
+            1 => b.ds.spec_hashes[0].clone(),
+            _ => format!(
+                "MIXED: {} (the folders hold different sweeps)",
+                b.ds.spec_hashes.join(", ")
+            ),
+        },
+    ));
+    s.facts
+        .push(Fact::new("Schema version", meta(c::META_SCHEMA_VERSION)));
+    s.facts.push(Fact::new(
+        "Results",
+        format!(
+            "{} ({} part{})",
+            b.ds.roots
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", "),
+            b.ds.parts.len(),
+            if b.ds.parts.len() == 1 {
+                ""
+            } else {
+                "s, sharded"
+            }
+        ),
+    ));
+    let inv = &b.opts.invocation;
+    s.facts.push(Fact::new("Report command", &inv.command_line));
+    s.facts
+        .push(Fact::new("Report generated", &inv.generated_at));
+    s.facts
+        .push(Fact::new("Threads on the report machine", inv.threads));
+    s.facts
+        .push(Fact::new("bbi-report version", env!("CARGO_PKG_VERSION")));
+
+    let df = b.collect(
+        TableKind::Points,
+        b.ds.scan(TableKind::Points)?
+            .expect("Dataset::open found points.parquet")
+            .select([num(c::ELAPSED_S)]),
+    )?;
+    let mut secs: Vec<f64> = b
+        .f64s(TableKind::Points, &df, c::ELAPSED_S)?
+        .into_iter()
+        .filter(|x| x.is_finite())
+        .collect();
+    secs.sort_by(f64::total_cmp);
+    if !secs.is_empty() {
+        let q = |p: f64| secs[((secs.len() - 1) as f64 * p).round() as usize];
+        let total: f64 = secs.iter().sum();
+        let mut t = Table::new(
+            "Wall time per point (s)",
+            &[
+                "points",
+                "total",
+                "min",
+                "median",
+                "mean",
+                "95th percentile",
+                "max",
+            ],
+        );
+        t.rows.push(vec![
+            secs.len().to_string(),
+            sig(total, 4),
+            sig(secs[0], 3),
+            sig(q(0.5), 3),
+            sig(total / secs.len() as f64, 3),
+            sig(q(0.95), 3),
+            sig(secs[secs.len() - 1], 3),
+        ]);
+        s.tables.push(t);
+    }
+
+    let mut t = Table::new("File metadata of points.parquet", &["key", "value"]);
+    // The spec has its own block; ARROW:schema is the writer's binary schema encoding.
+    let shown_keys =
+        b.ds.metadata
+            .iter()
+            .filter(|(k, _)| k != c::META_SPEC && !k.starts_with("ARROW:"));
+    for (k, v) in shown_keys {
+        let shown: String = v.chars().take(MAX_VALUE_CHARS).collect();
+        let ellipsis = if v.chars().count() > MAX_VALUE_CHARS {
+            "…"
+        } else {
+            ""
+        };
+        t.rows.push(vec![k.clone(), format!("{shown}{ellipsis}")]);
+    }
+    if !t.rows.is_empty() {
+        s.tables.push(t);
+    }
+    s.code = b.ds.meta(c::META_SPEC).map(|spec| Code {
+        label: "Normalized sweep specification".to_string(),
+        text: serde_json::from_str::<serde_json::Value>(spec)
+            .ok()
+            .and_then(|v| serde_json::to_string_pretty(&v).ok())
+            .unwrap_or_else(|| spec.to_string()),
+    });
+    s.reading = "Every number in this report was read from the Parquet tables of the results \
+                 folder listed here; nothing was recomputed. The spec hash identifies the exact \
+                 sweep definition, and the git sha the code that ran it: re-running that code on \
+                 this spec reproduces the tables bit for bit, whatever the number of threads or \
+                 shards."
+        .to_string();
+    Ok(s)
+}

@@ -1,0 +1,275 @@
+//! The fixture dataset renders into a complete, self-contained report.
+
+mod common;
+
+use std::path::Path;
+
+use bbi_report::{Dataset, Formats, ReportContext, Svg, Templates, build, write_report};
+use common::{ALL, Tables, options, tmp, write_fixture};
+
+fn report_of(dir: &Path) -> (ReportContext, Vec<Svg>) {
+    let ds = Dataset::open(&[dir.to_path_buf()]).unwrap();
+    build(&ds, &options()).unwrap()
+}
+
+fn section<'c>(ctx: &'c ReportContext, id: &str) -> &'c bbi_report::Section {
+    ctx.sections.iter().find(|s| s.id == id).unwrap()
+}
+
+/// Every attribute value that names a resource (src=, href=, xlink:href=, url(...)).
+fn resource_references(html: &str) -> Vec<String> {
+    let mut refs = Vec::new();
+    for attr in ["src=\"", "href=\"", "src='", "href='", "url("] {
+        let mut rest = html;
+        while let Some(i) = rest.find(attr) {
+            rest = &rest[i + attr.len()..];
+            let end = rest.find(['"', '\'', ')']).unwrap_or(rest.len());
+            refs.push(rest[..end].to_string());
+        }
+    }
+    refs
+}
+
+#[test]
+fn fixture_html_is_complete_and_self_contained() {
+    let dir = write_fixture(&tmp("html"), 1, ALL);
+    let (ctx, svgs) = report_of(&dir);
+    let out = tmp("html-out");
+    let written = write_report(
+        &ctx,
+        &svgs,
+        &Templates::embedded().unwrap(),
+        &out,
+        Formats::parse("html,md").unwrap(),
+        true,
+    )
+    .unwrap();
+    assert!(written.iter().any(|p| p.ends_with("index.html")));
+    assert!(written.iter().any(|p| p.ends_with("report.md")));
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+
+    // The seven sections, in order, each with its heading.
+    let ids = [
+        "summary",
+        "smearing",
+        "kernels",
+        "subbands",
+        "leakage",
+        "mc",
+        "provenance",
+    ];
+    let mut at = 0;
+    for id in ids {
+        let pos = html[at..]
+            .find(&format!("<section id=\"{id}\""))
+            .unwrap_or_else(|| panic!("section {id} missing or out of order"));
+        at += pos;
+    }
+    // Every figure inlined as SVG, each with its collapsible table.
+    let figures = ctx.sections.iter().map(|s| s.figures.len()).sum::<usize>();
+    assert_eq!(svgs.len(), figures);
+    // 4 smearing + 2 kernels + 1 sub-band + 1 leakage + 2 × 5 MC runs (6 MC points, one failed).
+    assert_eq!(figures, 4 + 2 + 1 + 1 + 10);
+    assert_eq!(html.matches("<svg").count(), figures);
+    assert_eq!(html.matches("<figure").count(), figures);
+    assert!(html.matches("<details").count() >= figures);
+    for s in &svgs {
+        assert!(out.join(&s.file).is_file(), "{} written", s.file);
+    }
+    // No resource is fetched: only in-page anchors. (xmlns is a namespace name, not a fetch.)
+    let refs = resource_references(&html);
+    assert!(!refs.is_empty(), "the table of contents links to anchors");
+    for r in &refs {
+        assert!(r.starts_with('#'), "external resource reference {r:?}");
+    }
+    assert!(!html.contains("<link"), "no stylesheet links");
+    assert!(!html.contains("<script"), "no scripts");
+    assert!(!html.contains("@import"));
+
+    // The markdown references the SVG files beside it.
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for s in &svgs {
+        assert!(
+            md.contains(&format!("]({})", s.file)),
+            "{} referenced",
+            s.file
+        );
+    }
+    // The context dump is the same context.
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("context.json")).unwrap()).unwrap();
+    assert_eq!(json["sweep_name"], "fixture");
+    assert_eq!(json["sections"].as_array().unwrap().len(), 7);
+}
+
+#[test]
+fn headline_numbers_come_from_the_tables() {
+    let dir = write_fixture(&tmp("headline"), 1, ALL);
+    let (ctx, _) = report_of(&dir);
+    let summary = section(&ctx, "summary");
+    let fact = |label: &str| {
+        summary
+            .facts
+            .iter()
+            .find(|f| f.label == label)
+            .unwrap()
+            .value
+            .clone()
+    };
+    assert_eq!(fact("Points"), "96");
+    assert_eq!(fact("Failed"), "1");
+    assert_eq!(fact("Reference ℓ"), "100");
+
+    // Optimum bandwidth per beam: the argmin over the fixture's rows of (0.20/b)·K_sp at ℓ = 100,
+    // recomputed here from the fixture's closed forms.
+    let optimum = summary
+        .tables
+        .iter()
+        .find(|t| t.caption.starts_with("Bandwidth minimizing"))
+        .unwrap();
+    assert_eq!(optimum.rows.len(), 4, "two beams × two band shapes");
+    for row in &optimum.rows {
+        let fwhm: f64 = row[0].parse().unwrap();
+        let best = common::BANDWIDTHS
+            .iter()
+            .copied()
+            .min_by(|a, b| {
+                let n = |x: f64| 0.2 / x * common::kappa1(&row[1], x, fwhm, 100.0).powf(1.5);
+                n(*a).total_cmp(&n(*b))
+            })
+            .unwrap();
+        assert_eq!(row[2], format!("{}%", best * 100.0), "{row:?}");
+    }
+    // K_sp of the 20% band at ℓ = 100 and 150, 15° Gaussian: κ1^{3/2}.
+    let ksp = summary
+        .tables
+        .iter()
+        .find(|t| t.caption.contains("Smearing penalty K_sp of the 20% band"))
+        .unwrap();
+    let row = ksp
+        .rows
+        .iter()
+        .find(|r| r[0] == "15" && r[1] == "gaussian")
+        .unwrap();
+    let expect = |l: f64| common::kappa1("gaussian", 0.2, 15.0, l).powf(1.5);
+    assert!((row[2].parse::<f64>().unwrap() - expect(100.0)).abs() < 1e-3);
+    assert!((row[3].parse::<f64>().unwrap() - expect(150.0)).abs() < 1e-3);
+
+    // Sub-bands needed: linear law leaks 0.08/n³ → n = 1 (0.08), 2 (0.01), 4 (1.25e-3):
+    // never below 1e-3; constant law: n = 1 already.
+    let req = summary
+        .tables
+        .iter()
+        .find(|t| t.caption.starts_with("Smallest number of sub-bands"))
+        .unwrap();
+    assert_eq!(req.rows[0], vec!["constant law", "1", "3.00e-14"]);
+    assert_eq!(
+        req.rows[1],
+        vec!["linear law", "not reached", "lowest 0.00125"]
+    );
+}
+
+#[test]
+fn threshold_changes_the_requirement() {
+    let dir = write_fixture(&tmp("threshold"), 1, ALL);
+    let ds = Dataset::open(&[dir]).unwrap();
+    let mut opts = options();
+    // Linear law: 0.08 at n = 1; n = 2 failed; 1.25e-3 at n = 4.
+    opts.leakage_threshold = 0.01;
+    let (ctx, _) = build(&ds, &opts).unwrap();
+    assert_eq!(
+        section(&ctx, "leakage").tables[0].rows[1],
+        vec!["linear law", "4", "0.00125"]
+    );
+    opts.leakage_threshold = 0.1;
+    let (ctx, _) = build(&ds, &opts).unwrap();
+    assert_eq!(
+        section(&ctx, "leakage").tables[0].rows[1],
+        vec!["linear law", "1", "0.08"]
+    );
+}
+
+#[test]
+fn sharded_dataset_gives_the_same_report() {
+    let merged = write_fixture(&tmp("merged"), 1, ALL);
+    let sharded = write_fixture(&tmp("sharded"), 3, ALL);
+    let (a, svg_a) = report_of(&merged);
+    let (b, svg_b) = report_of(&sharded);
+    // Only provenance (folder names, part count) differs.
+    for (sa, sb) in a
+        .sections
+        .iter()
+        .zip(&b.sections)
+        .filter(|(s, _)| s.id != "provenance")
+    {
+        assert_eq!(
+            serde_json::to_string(sa).unwrap(),
+            serde_json::to_string(sb).unwrap(),
+            "section {}",
+            sa.id
+        );
+    }
+    assert_eq!(svg_a.len(), svg_b.len());
+    let parts = section(&b, "provenance")
+        .facts
+        .iter()
+        .find(|f| f.label == "Results")
+        .unwrap()
+        .value
+        .clone();
+    assert!(parts.contains("3 parts, sharded"), "{parts}");
+}
+
+#[test]
+fn absent_data_is_stated_in_one_line() {
+    let dir = write_fixture(
+        &tmp("analytic-only"),
+        1,
+        Tables {
+            kernels: false,
+            mc: false,
+        },
+    );
+    let (ctx, _) = report_of(&dir);
+    let kernels = section(&ctx, "kernels");
+    assert!(
+        kernels
+            .absent
+            .as_deref()
+            .unwrap()
+            .contains("kernels.parquet absent")
+    );
+    assert!(
+        section(&ctx, "mc")
+            .absent
+            .as_deref()
+            .unwrap()
+            .contains("did not run the mc stage")
+    );
+    // The leakage scalars are still in points.parquet, so section 5 stays.
+    assert!(section(&ctx, "leakage").absent.is_none());
+    let md = Templates::embedded().unwrap().markdown(&ctx).unwrap();
+    assert!(md.contains("## 6. Monte-Carlo validation\n\n*No Monte-Carlo spectra in this dataset"));
+}
+
+#[test]
+fn missing_folder_is_a_clear_error() {
+    let err = Dataset::open(&[tmp("does-not-exist")])
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("does-not-exist"), "{err}");
+    let empty = tmp("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let err = Dataset::open(&[empty]).unwrap_err().to_string();
+    assert!(err.contains("no results found"), "{err}");
+}
+
+#[test]
+fn markdown_snapshot() {
+    let dir = write_fixture(&tmp("snapshot"), 1, ALL);
+    let (ctx, _) = report_of(&dir);
+    let md = Templates::embedded().unwrap().markdown(&ctx).unwrap();
+    // The fixture lives under the target dir, whose absolute path differs between machines.
+    let md = md.replace(&dir.display().to_string(), "[FIXTURE]");
+    insta::assert_snapshot!("fixture_report_md", md);
+}

@@ -1,0 +1,57 @@
+//! The paper's configuration (16 horns, 15°, 90 GHz, 20% Gaussian band, linear shifters,
+//! extended matrix with 5 sub-bands, N_d = 4× unknowns, 32 frequency nodes, 100 maps)
+//! end to end and by stage. Goal: the whole run under 2 s on one core.
+
+use std::hint::black_box;
+
+use bbi_physics::PhaseLaw;
+use bbi_sim::{McConfig, Pipeline, run};
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::DMatrix;
+
+fn paper() -> McConfig {
+    McConfig {
+        phase_law: PhaseLaw::Linear,
+        n_subbands: 5,
+        ..McConfig::default()
+    }
+}
+
+fn bench(c: &mut Criterion) {
+    let config = paper();
+    let pipeline = Pipeline::new(&config).expect("paper configuration");
+    let sky = pipeline.sky(0);
+    let vis = pipeline.visibilities(&sky);
+    let samples = pipeline.samples(&vis);
+    let n_maps = config.n_maps;
+    let batch = DMatrix::from_fn(pipeline.n_samples(), 2 * n_maps, |k, _| {
+        samples.intensity[k]
+    });
+
+    let mut group = c.benchmark_group("mc_paper");
+    group.sample_size(10);
+    group.bench_function("run_100_maps", |b| {
+        b.iter(|| run(black_box(&config)).unwrap());
+    });
+    group.bench_function("setup_factorization", |b| {
+        b.iter(|| Pipeline::new(black_box(&config)).unwrap());
+    });
+    group.finish();
+
+    let mut group = c.benchmark_group("mc_stage_per_map");
+    group.bench_function("sky", |b| b.iter(|| pipeline.sky(black_box(1))));
+    group.bench_function("visibilities", |b| {
+        b.iter(|| pipeline.visibilities(black_box(&sky)));
+    });
+    group.bench_function("samples", |b| b.iter(|| pipeline.samples(black_box(&vis))));
+    group.finish();
+
+    let mut group = c.benchmark_group("mc_stage_batch");
+    group.bench_function("solve_200_columns", |b| {
+        b.iter(|| pipeline.solve(black_box(&batch)));
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

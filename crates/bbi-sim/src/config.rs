@@ -1,0 +1,434 @@
+//! The configuration, result and error types of one Monte-Carlo run, and the
+//! validation that rejects a bad configuration before any work is done.
+
+use std::path::PathBuf;
+
+use bbi_physics::{Bandpass, PhaseLaw, PhysicsError};
+use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// Which design matrix reconstructs the visibilities.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Reconstruction {
+    /// 8 N_≠ unknowns, monochromatic columns.
+    Monochromatic,
+    /// I in n_vsb sub-bands, Q, U, V monochromatic: (2 n_vsb + 6) N_≠ unknowns.
+    Extended,
+    /// Every Stokes parameter in n_vsb sub-bands: 8 n_vsb N_≠ unknowns.
+    Full,
+}
+
+/// How phase sequences are drawn (physics.md §2, "coherent summation").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PhaseScheme {
+    /// Idealized per-class coherent differences (the paper's noise formulas assume it).
+    #[default]
+    Coherent,
+    /// Physical affine per-channel phases.
+    Affine,
+    /// Random per channel.
+    Random,
+}
+
+/// Number of bolometer samples N_d.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum SampleCount {
+    /// Exactly this many samples.
+    Absolute(usize),
+    /// This factor times the number of unknowns.
+    Factor(f64),
+}
+
+/// One fully specified Monte-Carlo configuration.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct McConfig {
+    /// Number of horns N_h (a square number n²).
+    pub n_horns: usize,
+    /// Horn spacing in units of λ0.
+    pub horn_spacing_lambda: f64,
+    /// Beam FWHM in degrees (power pattern).
+    pub fwhm_deg: f64,
+    /// Beam scales as (ν0/ν)² when true.
+    pub beam_frequency_scaling: bool,
+    /// Central frequency in GHz.
+    pub nu0_ghz: f64,
+    /// Spectral response.
+    pub bandpass: Bandpass,
+    /// Phase-shifter law.
+    pub phase_law: PhaseLaw,
+    /// Phase range of delay lines, in turns.
+    pub phase_range_turns: f64,
+    /// Phase sequence scheme.
+    pub phase_scheme: PhaseScheme,
+    /// Number of discrete phase values N_φ (≥ 2).
+    pub n_phases: usize,
+    /// Number of virtual sub-bands n_vsb (≥ 1).
+    pub n_subbands: usize,
+    /// Design matrix; `None` = monochromatic for one sub-band, extended otherwise.
+    pub reconstruction: Option<Reconstruction>,
+    /// Number of bolometer samples.
+    pub n_samples: SampleCount,
+    /// Number of frequency points in the band integral.
+    pub n_freq: usize,
+    /// Number of CMB sky realizations.
+    pub n_maps: usize,
+    /// Photon-noise NET in μK√s per bolometer sample; `None` = noise-free.
+    pub net_uk_sqrt_s: Option<f64>,
+    /// Integration time per sample in s (with `net_uk_sqrt_s`).
+    pub sample_time_s: f64,
+    /// Seed of every random draw of this configuration.
+    pub seed: u64,
+    /// uv-grid spacing of the sky modes in units of 1/√Ω, in (0, 0.5] (default 0.25: the
+    /// Riemann sum of the visibility covariance is then exact to ~1e−11, at 0.5 to ~2e−3).
+    #[serde(default = "default_uv_step")]
+    pub uv_step: f64,
+    /// Simulate the auto terms (offset and same-horn ∥⊥ products) and fit them as 3
+    /// extra unknowns; default: cross terms only, as the paper.
+    #[serde(default)]
+    pub auto_terms: bool,
+    /// CAMB `*_lensedCls.dat` / `*_scalCls.dat` file of the input spectra; `None` = the
+    /// embedded WMAP-5-like default (lensed, r = 0.1).
+    #[serde(default)]
+    pub cl_file: Option<PathBuf>,
+}
+
+fn default_uv_step() -> f64 {
+    0.25
+}
+
+impl Default for McConfig {
+    /// The paper's §5 instrument: 4×4 horns 8 λ0 apart (ℓ from 50 to 213), 15° FWHM,
+    /// 90 GHz, 20% Gaussian band, achromatic shifters with 15 phase values in one turn,
+    /// the coherent scheme, N_d = 4× unknowns, 32 frequency nodes, 100 noise-free maps.
+    fn default() -> Self {
+        Self {
+            n_horns: 16,
+            horn_spacing_lambda: 8.0,
+            fwhm_deg: 15.0,
+            beam_frequency_scaling: false,
+            nu0_ghz: 90.0,
+            bandpass: Bandpass::Gaussian { bandwidth: 0.2 },
+            phase_law: PhaseLaw::Constant,
+            phase_range_turns: 1.0,
+            phase_scheme: PhaseScheme::Coherent,
+            n_phases: 15,
+            n_subbands: 1,
+            reconstruction: None,
+            n_samples: SampleCount::Factor(4.0),
+            n_freq: 32,
+            n_maps: 100,
+            net_uk_sqrt_s: None,
+            sample_time_s: 1.0,
+            seed: 1,
+            uv_step: default_uv_step(),
+            auto_terms: false,
+            cl_file: None,
+        }
+    }
+}
+
+impl McConfig {
+    /// The design matrix used: the explicit choice, else monochromatic for one sub-band
+    /// and extended otherwise.
+    pub fn reconstruction_kind(&self) -> Reconstruction {
+        self.reconstruction.unwrap_or(if self.n_subbands <= 1 {
+            Reconstruction::Monochromatic
+        } else {
+            Reconstruction::Extended
+        })
+    }
+
+    /// Horns per side n (N_h = n²).
+    pub fn side(&self) -> usize {
+        self.n_horns.isqrt()
+    }
+
+    /// N_d for a design matrix of `n_unknowns` columns; errors below `n_unknowns`.
+    pub fn resolve_samples(&self, n_unknowns: usize) -> Result<usize, SimError> {
+        let n = match self.n_samples {
+            SampleCount::Absolute(n) => n,
+            SampleCount::Factor(f) if f.is_finite() && f > 0.0 => {
+                (f * n_unknowns as f64).ceil() as usize
+            }
+            SampleCount::Factor(f) => {
+                return Err(config_error(
+                    "n_samples",
+                    format!("factor {f}"),
+                    "must be a positive factor",
+                ));
+            }
+        };
+        if n < n_unknowns {
+            return Err(config_error(
+                "n_samples",
+                n,
+                format!("fewer samples than the {n_unknowns} unknowns of the design matrix"),
+            ));
+        }
+        Ok(n)
+    }
+
+    /// Checks every parameter that can be checked without building the instrument.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let side = self.side();
+        if side < 2 || side * side != self.n_horns {
+            return Err(config_error(
+                "n_horns",
+                self.n_horns,
+                "must be a square number n² with n ≥ 2 (square array)",
+            ));
+        }
+        positive("horn_spacing_lambda", self.horn_spacing_lambda)?;
+        positive("nu0_ghz", self.nu0_ghz)?;
+        positive("phase_range_turns", self.phase_range_turns)?;
+        positive("sample_time_s", self.sample_time_s)?;
+        positive("uv_step", self.uv_step)?;
+        if self.uv_step > 0.5 {
+            return Err(config_error(
+                "uv_step",
+                self.uv_step,
+                "must be ≤ 0.5 (in 1/√Ω): coarser grids misestimate the visibility variance \
+                 by more than 1e−3",
+            ));
+        }
+        if let Some(net) = self.net_uk_sqrt_s {
+            positive("net_uk_sqrt_s", net)?;
+        }
+        match &self.bandpass {
+            Bandpass::Gaussian { bandwidth } => drop(Bandpass::gaussian(*bandwidth)?),
+            Bandpass::TopHat { bandwidth } => drop(Bandpass::top_hat(*bandwidth)?),
+            Bandpass::Tabulated { x, weight } => {
+                drop(Bandpass::tabulated(x.clone(), weight.clone())?);
+            }
+        }
+        if let PhaseLaw::Tabulated { x, factor } = &self.phase_law {
+            drop(PhaseLaw::tabulated(x.clone(), factor.clone())?);
+        }
+        if self.n_phases < 2 {
+            return Err(config_error(
+                "n_phases",
+                self.n_phases,
+                "need at least 2 phase values",
+            ));
+        }
+        if self.phase_scheme == PhaseScheme::Affine && self.n_phases < 2 * side - 1 {
+            return Err(config_error(
+                "n_phases",
+                self.n_phases,
+                format!(
+                    "the affine scheme needs N_φ ≥ 2n − 1 = {} to separate the baseline classes",
+                    2 * side - 1
+                ),
+            ));
+        }
+        if self.n_subbands == 0 {
+            return Err(config_error("n_subbands", 0, "must be ≥ 1"));
+        }
+        if self.n_subbands > 1
+            && self.reconstruction_kind() != Reconstruction::Monochromatic
+            && self.phase_law == PhaseLaw::Constant
+        {
+            return Err(config_error(
+                "n_subbands",
+                self.n_subbands,
+                "sub-band columns are identical for achromatic (constant-law) shifters: \
+                 use one sub-band or a frequency-dependent phase law",
+            ));
+        }
+        if self.n_freq < self.n_subbands {
+            return Err(config_error(
+                "n_freq",
+                self.n_freq,
+                format!(
+                    "fewer frequency nodes than the {} sub-bands",
+                    self.n_subbands
+                ),
+            ));
+        }
+        if self.n_maps == 0 {
+            return Err(config_error("n_maps", 0, "must be ≥ 1"));
+        }
+        Ok(())
+    }
+}
+
+fn config_error(
+    parameter: &'static str,
+    value: impl std::fmt::Display,
+    reason: impl Into<String>,
+) -> SimError {
+    SimError::Config {
+        parameter,
+        value: value.to_string(),
+        reason: reason.into(),
+    }
+}
+
+fn positive(parameter: &'static str, value: f64) -> Result<(), SimError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(config_error(parameter, value, "must be finite and > 0"))
+    }
+}
+
+/// Summary scalars of one Monte-Carlo run (`bbi mc` JSON, `points.parquet` columns).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct McSummary {
+    /// I → polarization leakage on the unpolarized version of each sky (Q = U = V = 0):
+    /// the spurious polarization fraction rms_{maps, classes} √(|V̂_Q|² + |V̂_U|²) /
+    /// rms |V_I| of the band-integrated visibilities (the rms over the set {V̂_Q, V̂_U}
+    /// is this value / √2).
+    pub leakage: f64,
+    /// Condition number of the design matrix (ratio of extreme singular values).
+    pub condition_number: f64,
+    /// Number of unknowns of the design matrix.
+    pub n_unknowns: usize,
+    /// Number of bolometer samples N_d.
+    pub n_samples: usize,
+    /// Mean |relative error| over ℓ bins, TT.
+    pub rel_err_tt: f64,
+    /// Mean |relative error| over ℓ bins, EE.
+    pub rel_err_ee: f64,
+    /// Mean |relative error| over ℓ bins, BB.
+    pub rel_err_bb: f64,
+    /// Expected scatter 1/√N_maps.
+    pub rel_err_expected: f64,
+    /// Wall time of the run in s.
+    pub elapsed_s: f64,
+    /// rms(V̂_I − V_I)/rms(V_I) of the band-integrated intensity visibilities on the CMB
+    /// skies, noise-free part (reconstruction systematics only).
+    #[serde(default)]
+    pub vis_rel_err_i: f64,
+    /// Same for the polarization visibilities (Q, U) against rms(V_Q, V_U).
+    #[serde(default)]
+    pub vis_rel_err_pol: f64,
+    /// Polarization power bias on the CMB skies, Σ|V̂_Q|²+|V̂_U|² / Σ|V_Q|²+|V_U|²
+    /// (noise-free part; 1 = unbiased).
+    #[serde(default)]
+    pub pol_power_bias: f64,
+    /// Noise rms of one reconstructed visibility component, averaged over the ReV_I
+    /// unknowns, in μK·sr (0 when noise-free).
+    #[serde(default)]
+    pub sigma_vis_uk_sr: f64,
+}
+
+/// One binned spectrum row (`mc_spectra.parquet`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpectrumRow {
+    /// `monochromatic`, `extended` or `full`.
+    pub reconstruction: String,
+    /// `TT`, `EE` or `BB`.
+    pub spectrum: String,
+    /// Bin centre ℓ.
+    pub ell: f64,
+    /// Input C_ℓ in μK².
+    pub cl_in: f64,
+    /// Reconstructed C_ℓ in μK².
+    pub cl_rec: f64,
+    /// cl_rec / cl_in − 1.
+    pub rel_err: f64,
+    /// Expected 1σ relative scatter of this bin: (1 + N/C)/√(N_maps · classes in bin).
+    pub rel_err_expected: f64,
+    /// Number of baseline classes in this bin.
+    #[serde(default)]
+    pub n_classes: usize,
+}
+
+/// Per-class MC estimates (C_ℓ in μK², weights W in sr²).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ClassRow {
+    /// Grid step of the class (dx, dy).
+    pub step: [i32; 2],
+    /// ℓ = 2π|u_β|.
+    pub ell: f64,
+    /// Number of equivalent baselines.
+    pub n_eq: usize,
+    /// Estimator weight W_β = E|V_I|²/C_TT(ℓ_β), in sr².
+    pub weight_tt_sr2: f64,
+    /// Input C_ℓ [TT, EE, BB].
+    pub cl_in: [f64; 3],
+    /// Reconstructed C_ℓ [TT, EE, BB] (noise bias subtracted).
+    pub cl_rec: [f64; 3],
+}
+
+/// Output of [`run`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct McResult {
+    /// Scalars.
+    pub summary: McSummary,
+    /// Binned spectra.
+    pub spectra: Vec<SpectrumRow>,
+    /// Per-class estimates.
+    #[serde(default)]
+    pub classes: Vec<ClassRow>,
+}
+
+/// A configuration that cannot be simulated.
+#[derive(Debug, Error)]
+pub enum SimError {
+    /// A physics input is invalid.
+    #[error(transparent)]
+    Physics(#[from] PhysicsError),
+    /// A configuration parameter is invalid.
+    #[error("invalid {parameter} = {value}: {reason}")]
+    Config {
+        /// Parameter name.
+        parameter: &'static str,
+        /// Offending value, formatted.
+        value: String,
+        /// Why.
+        reason: String,
+    },
+    /// The spectrum file cannot be read.
+    #[error("cannot read {}: {source}", path.display())]
+    Io {
+        /// File path.
+        path: PathBuf,
+        /// Underlying error.
+        source: std::io::Error,
+    },
+    /// The spectrum text is malformed.
+    #[error("invalid spectrum {source_name}, line {line}: {reason}")]
+    Spectrum {
+        /// File path or description.
+        source_name: String,
+        /// 1-based line (0: the file as a whole).
+        line: usize,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The design matrix is singular or too ill-conditioned to invert.
+    #[error(
+        "singular design matrix ({n_unknowns} unknowns, condition number {condition_number:e})"
+    )]
+    Singular {
+        /// Number of unknowns.
+        n_unknowns: usize,
+        /// Condition number found.
+        condition_number: f64,
+    },
+}
+
+impl SimError {
+    /// The [`McConfig`] field at fault (`cl_file` for spectrum errors), if one is.
+    pub fn parameter(&self) -> Option<&'static str> {
+        match self {
+            Self::Config { parameter, .. } => Some(parameter),
+            Self::Physics(PhysicsError::OutOfRange { parameter, .. }) => Some(match *parameter {
+                "bandwidth" => "bandpass",
+                other => other,
+            }),
+            Self::Physics(PhysicsError::Table { what, .. }) => Some(if *what == "phase law" {
+                "phase_law"
+            } else {
+                "bandpass"
+            }),
+            Self::Io { .. } | Self::Spectrum { .. } => Some("cl_file"),
+            Self::Singular { .. } => None,
+        }
+    }
+}

@@ -1,0 +1,301 @@
+//! Virtual sub-bands, design matrices (monochromatic, extended, full) and their
+//! least-squares factorization (paper §2.2–§3.3, physics.md §2).
+
+use bbi_physics::Bandpass;
+use nalgebra::DMatrix;
+
+use crate::phases::{PhaseSequence, gamma};
+use crate::sky::FreqNode;
+use crate::{Reconstruction, SimError};
+
+/// Design matrices above this condition number are rejected: the reconstruction error
+/// grows as cond × ε ≈ 1e−4 there, larger than the effects a design study looks for.
+pub const MAX_CONDITION_NUMBER: f64 = 1e12;
+
+/// Partition of the band's quadrature nodes into n_vsb virtual sub-bands of equal width
+/// (Gaussian band: over ±3σ_ν, outer nodes join the outer sub-bands; top-hat: over the
+/// band; tabulated: over the table's range).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SubBands {
+    /// Sub-band of every node.
+    pub of_node: Vec<usize>,
+    /// Barycentre x_m = Σ_{f∈F_m} w_f x_f / Σ_{f∈F_m} w_f of every sub-band.
+    pub barycentre: Vec<f64>,
+}
+
+impl SubBands {
+    /// Splits `nodes` of `bandpass` into `n` sub-bands; error when one would be empty.
+    pub fn new(bandpass: &Bandpass, nodes: &[FreqNode], n: usize) -> Result<Self, SimError> {
+        let (lo, hi) = match bandpass {
+            Bandpass::Gaussian { .. } => {
+                let sigma = bandpass.sigma_x().unwrap_or(0.0);
+                (1.0 - 3.0 * sigma, 1.0 + 3.0 * sigma)
+            }
+            Bandpass::TopHat { bandwidth } => (1.0 - bandwidth / 2.0, 1.0 + bandwidth / 2.0),
+            Bandpass::Tabulated { x, .. } => (x[0], x[x.len() - 1]),
+        };
+        let width = (hi - lo) / n as f64;
+        let of_node: Vec<usize> = nodes
+            .iter()
+            .map(|node| (((node.x - lo) / width).floor().max(0.0) as usize).min(n - 1))
+            .collect();
+        let mut weight = vec![0.0; n];
+        let mut moment = vec![0.0; n];
+        for (node, &m) in nodes.iter().zip(&of_node) {
+            weight[m] += node.w;
+            moment[m] += node.w * node.x;
+        }
+        if let Some(empty) = weight.iter().position(|&w| w <= 0.0) {
+            return Err(SimError::Config {
+                parameter: "n_freq",
+                value: nodes.len().to_string(),
+                reason: format!(
+                    "sub-band {} of {n} holds no frequency node; use more frequency points",
+                    empty + 1
+                ),
+            });
+        }
+        let barycentre = moment.iter().zip(&weight).map(|(m, w)| m / w).collect();
+        Ok(Self {
+            of_node,
+            barycentre,
+        })
+    }
+}
+
+/// Column layout of one reconstruction: which unknown is which visibility component.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Layout {
+    /// Which design matrix.
+    pub kind: Reconstruction,
+    /// N_≠.
+    pub n_classes: usize,
+    /// n_vsb (1 for monochromatic).
+    pub n_sub: usize,
+    /// Three extra unknowns for the auto terms (offset N_h V_I(0), V_U(0), V_V(0)).
+    pub auto_terms: bool,
+}
+
+impl Layout {
+    /// Number of unknowns: 8 N_≠ (mono), (2 n_vsb + 6) N_≠ (extended), 8 n_vsb N_≠ (full),
+    /// plus 3 with auto terms.
+    pub fn n_unknowns(&self) -> usize {
+        let per_class = match self.kind {
+            Reconstruction::Monochromatic => 8,
+            Reconstruction::Extended => 2 * self.n_sub + 6,
+            Reconstruction::Full => 8 * self.n_sub,
+        };
+        per_class * self.n_classes + if self.auto_terms { 3 } else { 0 }
+    }
+
+    /// First auto-term column.
+    fn auto_column(&self) -> usize {
+        self.n_unknowns() - 3
+    }
+
+    /// Unknowns whose sum is component `comp` (0..8: Re/Im of I, Q, U, V) of the
+    /// band-integrated visibility of `class` (sub-band partial sums add up, §3.2).
+    pub fn broadband_columns(&self, class: usize, comp: usize) -> Vec<usize> {
+        let (n, nsub) = (self.n_classes, self.n_sub);
+        match self.kind {
+            Reconstruction::Monochromatic => vec![8 * class + comp],
+            Reconstruction::Extended if comp < 2 => {
+                (0..nsub).map(|m| 2 * (m * n + class) + comp).collect()
+            }
+            Reconstruction::Extended => vec![2 * nsub * n + 6 * class + comp - 2],
+            Reconstruction::Full => (0..nsub).map(|m| 8 * (m * n + class) + comp).collect(),
+        }
+    }
+
+    /// The N_d × N_unknowns design matrix of a phase sequence: nominal phases at ν0
+    /// φ0·δ for monochromatic columns, φ0·δ·f(x_m) for sub-band columns (`band_factor[m]`
+    /// = f(x_m) of the shifter law at the sub-band barycentres).
+    pub fn design_matrix(
+        &self,
+        seq: &PhaseSequence,
+        phi0: f64,
+        band_factor: &[f64],
+    ) -> DMatrix<f64> {
+        let n_d = seq.n_samples();
+        let mut a = DMatrix::zeros(n_d, self.n_unknowns());
+        let n = self.n_classes;
+        for k in 0..n_d {
+            for term in seq.sample(k) {
+                let c = term.class as usize;
+                let d0 = term.delta.map(|m| phi0 * f64::from(m));
+                let mut add = |col: usize, values: &[f64]| {
+                    for (e, v) in values.iter().enumerate() {
+                        a[(k, col + e)] += term.weight * v;
+                    }
+                };
+                match self.kind {
+                    Reconstruction::Monochromatic => add(8 * c, &gamma(d0)),
+                    Reconstruction::Extended => {
+                        for (m, f) in band_factor.iter().enumerate() {
+                            add(2 * (m * n + c), &gamma(d0.map(|d| d * f))[..2]);
+                        }
+                        add(2 * self.n_sub * n + 6 * c, &gamma(d0)[2..]);
+                    }
+                    Reconstruction::Full => {
+                        for (m, f) in band_factor.iter().enumerate() {
+                            add(8 * (m * n + c), &gamma(d0.map(|d| d * f)));
+                        }
+                    }
+                }
+            }
+            if self.auto_terms {
+                let col = self.auto_column();
+                a[(k, col)] = 1.0;
+                for t in seq.sample_auto(k) {
+                    let (s, c) = (phi0 * f64::from(t.delta)).sin_cos();
+                    a[(k, col + 1)] += t.weight * c;
+                    a[(k, col + 2)] += t.weight * s;
+                }
+            }
+        }
+        a
+    }
+}
+
+/// Least-squares solver of one design matrix, factored once (Householder QR) and reused
+/// for every map: X̂ = R⁻¹QᵀS, Cov(X̂) = σ_s² (AᵀA)⁻¹ = σ_s² R⁻¹R⁻ᵀ.
+#[derive(Debug, Clone)]
+pub struct Solver {
+    pinv: DMatrix<f64>,
+    r_inv: DMatrix<f64>,
+    condition_number: f64,
+}
+
+impl Solver {
+    /// Factors `a` (N_d × n, N_d ≥ n). Error when it is singular or its condition number
+    /// (σ_max/σ_min, from the singular values of R) exceeds [`MAX_CONDITION_NUMBER`].
+    pub fn new(a: DMatrix<f64>) -> Result<Self, SimError> {
+        let n = a.ncols();
+        let qr = a.qr();
+        let r = qr.r();
+        let sv = r.singular_values();
+        let (max, min) = (sv.max(), sv.min());
+        let condition_number = if min > 0.0 { max / min } else { f64::INFINITY };
+        let singular = || SimError::Singular {
+            n_unknowns: n,
+            condition_number,
+        };
+        if condition_number.is_nan() || condition_number > MAX_CONDITION_NUMBER {
+            return Err(singular());
+        }
+        let r_inv = r
+            .solve_upper_triangular(&DMatrix::identity(n, n))
+            .ok_or_else(singular)?;
+        let pinv = &r_inv * qr.q().transpose();
+        Ok(Self {
+            pinv,
+            r_inv,
+            condition_number,
+        })
+    }
+
+    /// σ_max/σ_min of the design matrix.
+    pub fn condition_number(&self) -> f64 {
+        self.condition_number
+    }
+
+    /// Least-squares solutions for every column of `samples` (N_d × n_maps).
+    pub fn solve(&self, samples: &DMatrix<f64>) -> DMatrix<f64> {
+        &self.pinv * samples
+    }
+
+    /// (AᵀA)⁻¹ quadratic form cᵀ(AᵀA)⁻¹c = |R⁻ᵀc|² of a linear combination `c` of
+    /// unknowns given as (index, coefficient) pairs: its noise variance per unit σ_s².
+    pub fn variance_of(&self, combination: &[(usize, f64)]) -> f64 {
+        let n = self.r_inv.ncols();
+        (0..n)
+            .map(|col| {
+                let v: f64 = combination
+                    .iter()
+                    .map(|&(row, c)| c * self.r_inv[(row, col)])
+                    .sum();
+                v * v
+            })
+            .sum()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::PhaseScheme;
+    use crate::array::HornArray;
+    use rand::SeedableRng;
+    use rand::rngs::StdRng;
+
+    #[test]
+    fn unknown_counts_follow_the_paper() {
+        let layout = |kind, n_sub| Layout {
+            kind,
+            n_classes: 24,
+            n_sub,
+            auto_terms: false,
+        };
+        assert_eq!(layout(Reconstruction::Monochromatic, 1).n_unknowns(), 192);
+        assert_eq!(layout(Reconstruction::Extended, 5).n_unknowns(), 16 * 24);
+        assert_eq!(layout(Reconstruction::Full, 5).n_unknowns(), 40 * 24);
+        let mut cols: Vec<usize> = (0..24)
+            .flat_map(|c| {
+                (0..8)
+                    .flat_map(move |e| layout(Reconstruction::Extended, 5).broadband_columns(c, e))
+            })
+            .collect();
+        cols.sort_unstable();
+        cols.dedup();
+        assert_eq!(
+            cols.len(),
+            16 * 24,
+            "every unknown enters one broadband component"
+        );
+    }
+
+    #[test]
+    fn coherent_monochromatic_normal_matrix_is_n_d_n_eq_squared() {
+        // Paper §2.5: AᵀA ≈ N_d N_eq² I for uniform phases (entries of variance N_eq²).
+        let array = HornArray {
+            side: 3,
+            spacing_lambda: 1.0,
+        };
+        let classes = array.classes();
+        let layout = Layout {
+            kind: Reconstruction::Monochromatic,
+            n_classes: classes.len(),
+            n_sub: 1,
+            auto_terms: false,
+        };
+        let n_d = 4000;
+        let mut rng = StdRng::seed_from_u64(2);
+        let seq = PhaseSequence::draw(PhaseScheme::Coherent, &array, &classes, 15, n_d, &mut rng);
+        let a = layout.design_matrix(&seq, 2.0 * std::f64::consts::PI / 15.0, &[1.0]);
+        let ata = a.transpose() * &a;
+        for (c, class) in classes.iter().enumerate() {
+            let expected = (n_d * class.n_eq() * class.n_eq()) as f64;
+            for e in 0..8 {
+                let i = 8 * c + e;
+                assert!((ata[(i, i)] / expected - 1.0).abs() < 0.1, "diag {i}");
+            }
+        }
+        // Columns are nearly orthogonal with norms ∝ N_eq: cond ≈ max N_eq / min N_eq.
+        let n_eq: Vec<f64> = classes.iter().map(|c| c.n_eq() as f64).collect();
+        let spread = n_eq.iter().copied().fold(0.0, f64::max)
+            / n_eq.iter().copied().fold(f64::INFINITY, f64::min);
+        let cond = Solver::new(a).unwrap().condition_number();
+        assert!(cond > spread && cond < 1.2 * spread, "{cond} vs {spread}");
+    }
+
+    #[test]
+    fn rank_deficient_matrix_is_rejected() {
+        let mut a = DMatrix::from_fn(10, 3, |i, j| ((i * 7 + j * 3) % 5) as f64);
+        a.set_column(2, &(a.column(0) * 2.0));
+        let err = Solver::new(a).unwrap_err();
+        assert!(
+            matches!(err, SimError::Singular { n_unknowns: 3, .. }),
+            "{err}"
+        );
+    }
+}

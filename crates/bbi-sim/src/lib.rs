@@ -1,0 +1,34 @@
+//! Monte-Carlo broadband bolometric interferometer (paper §2, §3, §5; physics.md §2):
+//! horn array → CMB skies drawn in the uv plane → visibilities over the band →
+//! phase sequences → bolometer samples → design matrix (monochromatic, extended, full) →
+//! least-squares reconstruction → C_ℓ estimates, leakage and reconstruction errors.
+//!
+//! Units: sky and C_ℓ in μK (μK²), visibilities in μK·sr (the paper's J(0)Δν prefactor
+//! dropped), baselines in wavelengths at ν0, ℓ = 2π|u|.
+//!
+//! Entry point: [`run`] on an [`McConfig`] (a serde struct; [`McConfig::default`] is the
+//! paper's configuration) returns an [`McResult`]: [`McSummary`] scalars plus binned
+//! [`SpectrumRow`]s and per-class [`ClassRow`]s. [`Pipeline`] exposes the stages (sky,
+//! visibilities, samples, solve) for benchmarks and tests. Everything is deterministic
+//! given `McConfig::seed` and single-threaded.
+
+mod array;
+mod config;
+mod design;
+mod estimate;
+mod phases;
+mod pipeline;
+mod samples;
+mod sky;
+mod spectrum;
+
+pub use array::{BaselineClass, HornArray};
+pub use config::{
+    ClassRow, McConfig, McResult, McSummary, PhaseScheme, Reconstruction, SampleCount, SimError,
+    SpectrumRow,
+};
+pub use design::MAX_CONDITION_NUMBER;
+pub use pipeline::{Pipeline, run};
+pub use samples::MapSamples;
+pub use sky::{Sky, Visibilities};
+pub use spectrum::{CambLayout, Cl, Spectrum};

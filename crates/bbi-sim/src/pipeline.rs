@@ -1,0 +1,291 @@
+//! The Monte-Carlo pipeline of paper §5: setup once per configuration, then per map
+//! sky → visibilities → samples, then one batched least-squares solve and the estimators.
+
+use std::f64::consts::PI;
+use std::time::Instant;
+
+use bbi_physics::Beam;
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
+use rand_distr::StandardNormal;
+
+use crate::array::{BaselineClass, HornArray};
+use crate::design::{Layout, Solver, SubBands};
+use crate::estimate::{Estimates, Reconstructed};
+use crate::phases::PhaseSequence;
+use crate::samples::{MapSamples, Sampler};
+use crate::sky::{FreqNode, Sky, UvEngine, Visibilities};
+use crate::spectrum::Spectrum;
+use crate::{McConfig, McResult, Reconstruction, SimError};
+
+/// Independent random streams of one configuration (so that e.g. changing N_maps does
+/// not change the phase sequence, and map m is the same sky whatever N_maps is).
+#[derive(Debug, Clone, Copy)]
+enum Stream {
+    Phases = 1,
+    Sky = 2,
+    Noise = 3,
+}
+
+/// SplitMix64 finalizer: decorrelates nearby seeds.
+fn mix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+fn stream_rng(seed: u64, stream: Stream, index: u64) -> StdRng {
+    StdRng::seed_from_u64(mix(mix(seed ^ mix(stream as u64)) ^ index))
+}
+
+/// Everything that depends on the configuration but not on the sky: horn array, band
+/// nodes, phase sequence, factored design matrix, uv grid and kernels. Built once, then
+/// each stage method is pure given the map index (what the benchmark times).
+#[derive(Debug, Clone)]
+pub struct Pipeline {
+    config: McConfig,
+    kind: Reconstruction,
+    classes: Vec<BaselineClass>,
+    nodes: Vec<FreqNode>,
+    layout: Layout,
+    seq: PhaseSequence,
+    phi0: f64,
+    band_factor: Vec<f64>,
+    solver: Solver,
+    engine: UvEngine,
+    sampler: Sampler,
+    spectrum: Spectrum,
+    noise_sigma: f64,
+}
+
+impl Pipeline {
+    /// Validates `config` and builds the instrument; errors (never NaN later) on any bad
+    /// parameter, too few samples or a singular design matrix.
+    pub fn new(config: &McConfig) -> Result<Self, SimError> {
+        config.validate()?;
+        let beam = Beam::from_fwhm_deg(config.fwhm_deg, config.beam_frequency_scaling)?;
+        let spectrum = match &config.cl_file {
+            Some(path) => Spectrum::from_camb_file(path)?,
+            None => Spectrum::wmap5_default(),
+        };
+        let array = HornArray {
+            side: config.side(),
+            spacing_lambda: config.horn_spacing_lambda,
+        };
+        let classes = array.classes();
+        let nodes: Vec<FreqNode> = config
+            .bandpass
+            .quadrature(config.n_freq)
+            .into_iter()
+            .map(|(x, w)| FreqNode { x, w })
+            .collect();
+        let kind = config.reconstruction_kind();
+        let n_sub = if kind == Reconstruction::Monochromatic {
+            1
+        } else {
+            config.n_subbands
+        };
+        let sub_bands = SubBands::new(&config.bandpass, &nodes, n_sub)?;
+        let band_factor: Vec<f64> = sub_bands
+            .barycentre
+            .iter()
+            .map(|&x| config.phase_law.factor(x))
+            .collect();
+        let layout = Layout {
+            kind,
+            n_classes: classes.len(),
+            n_sub,
+            auto_terms: config.auto_terms,
+        };
+        let n_samples = config.resolve_samples(layout.n_unknowns())?;
+        let phi0 = 2.0 * PI * config.phase_range_turns / config.n_phases as f64;
+        let seq = PhaseSequence::draw(
+            config.phase_scheme,
+            &array,
+            &classes,
+            config.n_phases,
+            n_samples,
+            &mut stream_rng(config.seed, Stream::Phases, 0),
+        );
+        let solver = Solver::new(layout.design_matrix(&seq, phi0, &band_factor))?;
+        let mut points: Vec<[f64; 2]> = classes.iter().map(|c| c.u).collect();
+        let auto = config.auto_terms.then(|| {
+            points.push([0.0, 0.0]);
+            (points.len() - 1, array.n_horns() as f64)
+        });
+        let step = config.uv_step / beam.omega_sr.sqrt();
+        let engine = UvEngine::new(&points, &nodes, &beam, &spectrum, step);
+        let sampler = Sampler::new(
+            &nodes,
+            &config.phase_law,
+            phi0,
+            config.n_phases,
+            classes.len(),
+            auto,
+        );
+        // One sample's photon noise in visibility units: σ_V = √N_h NET Ω/(N_eq √t) for
+        // t = N_d t_s (paper eq. sigmavbi) with AᵀA ≈ N_d N_eq² I.
+        let noise_sigma = config.net_uk_sqrt_s.map_or(0.0, |net| {
+            (array.n_horns() as f64).sqrt() * net * beam.omega_sr / config.sample_time_s.sqrt()
+        });
+        Ok(Self {
+            config: config.clone(),
+            kind,
+            classes,
+            nodes,
+            layout,
+            seq,
+            phi0,
+            band_factor,
+            solver,
+            engine,
+            sampler,
+            spectrum,
+            noise_sigma,
+        })
+    }
+
+    /// Number of unknowns of the design matrix.
+    pub fn n_unknowns(&self) -> usize {
+        self.layout.n_unknowns()
+    }
+
+    /// Number of samples N_d.
+    pub fn n_samples(&self) -> usize {
+        self.seq.n_samples()
+    }
+
+    /// Condition number of the design matrix.
+    pub fn condition_number(&self) -> f64 {
+        self.solver.condition_number()
+    }
+
+    /// Number of uv modes drawn per Stokes parameter and map.
+    pub fn n_sky_modes(&self) -> usize {
+        self.engine.n_modes()
+    }
+
+    /// Photon noise σ_s of one sample in μK·sr (0 when noise-free).
+    pub fn noise_sigma(&self) -> f64 {
+        self.noise_sigma
+    }
+
+    /// The design matrix A (N_d × unknowns), rebuilt from the phase sequence.
+    pub fn design_matrix(&self) -> DMatrix<f64> {
+        self.layout
+            .design_matrix(&self.seq, self.phi0, &self.band_factor)
+    }
+
+    /// Stage 1: the CMB sky of map `map`.
+    pub fn sky(&self, map: usize) -> Sky {
+        self.engine.draw_sky(
+            &mut stream_rng(self.config.seed, Stream::Sky, map as u64),
+            true,
+        )
+    }
+
+    /// Stage 2: its visibilities at every class and frequency node.
+    pub fn visibilities(&self, sky: &Sky) -> Visibilities {
+        self.engine.visibilities(sky)
+    }
+
+    /// Stage 3: its noise-free bolometer samples.
+    pub fn samples(&self, vis: &Visibilities) -> MapSamples {
+        self.sampler.samples(&self.seq, vis)
+    }
+
+    /// Photon noise of map `map`'s samples (zeros when noise-free).
+    pub fn noise(&self, map: usize) -> Vec<f64> {
+        let mut rng = stream_rng(self.config.seed, Stream::Noise, map as u64);
+        (0..self.n_samples())
+            .map(|_| self.noise_sigma * rng.sample::<f64, _>(StandardNormal))
+            .collect()
+    }
+
+    /// Stage 4: least-squares unknowns for every column of `samples` (N_d × k).
+    pub fn solve(&self, samples: &DMatrix<f64>) -> DMatrix<f64> {
+        self.solver.solve(samples)
+    }
+
+    /// Band-integrated (I, Q, U) visibilities of every class from an unknown vector
+    /// (column `col` of `solution`), summing sub-band partial sums.
+    pub fn broadband(&self, solution: &DMatrix<f64>, col: usize) -> Vec<[Complex64; 3]> {
+        (0..self.classes.len())
+            .map(|c| {
+                let comp = |e: usize| -> f64 {
+                    self.layout
+                        .broadband_columns(c, e)
+                        .iter()
+                        .map(|&row| solution[(row, col)])
+                        .sum()
+                };
+                [0, 1, 2].map(|s| Complex64::new(comp(2 * s), comp(2 * s + 1)))
+            })
+            .collect()
+    }
+
+    /// True band-integrated visibilities Σ_f w_f V(x_f u_β) of every class.
+    pub fn true_broadband(&self, vis: &Visibilities) -> Vec<[Complex64; 3]> {
+        (0..self.classes.len())
+            .map(|c| vis.broadband(c, &self.nodes))
+            .collect()
+    }
+
+    /// All maps: skies, samples, one batched solve per sky component, estimators.
+    pub fn run(&self) -> McResult {
+        let start = Instant::now();
+        let (n_d, n_maps) = (self.n_samples(), self.config.n_maps);
+        let noisy = self.noise_sigma > 0.0;
+        let mut s_i = DMatrix::zeros(n_d, n_maps);
+        let mut s_p = DMatrix::zeros(n_d, n_maps);
+        let mut s_n = DMatrix::zeros(n_d, if noisy { n_maps } else { 0 });
+        let mut truth = Vec::with_capacity(n_maps);
+        for m in 0..n_maps {
+            let vis = self.visibilities(&self.sky(m));
+            truth.push(self.true_broadband(&vis));
+            let samples = self.samples(&vis);
+            s_i.column_mut(m).copy_from_slice(&samples.intensity);
+            s_p.column_mut(m).copy_from_slice(&samples.polarization);
+            if noisy {
+                s_n.column_mut(m).copy_from_slice(&self.noise(m));
+            }
+        }
+        let per_map = |x: &DMatrix<f64>| -> Vec<Vec<[Complex64; 3]>> {
+            (0..x.ncols()).map(|m| self.broadband(x, m)).collect()
+        };
+        let rec = Reconstructed {
+            intensity: per_map(&self.solve(&s_i)),
+            polarization: per_map(&self.solve(&s_p)),
+            noise: per_map(&self.solve(&s_n)),
+        };
+        let estimates = Estimates {
+            classes: &self.classes,
+            engine: &self.engine,
+            spectrum: &self.spectrum,
+            layout: &self.layout,
+            solver: &self.solver,
+            noise_sigma: self.noise_sigma,
+            kind: self.kind,
+        };
+        let mut result = estimates.evaluate(&truth, &rec);
+        result.summary.n_unknowns = self.n_unknowns();
+        result.summary.n_samples = n_d;
+        result.summary.condition_number = self.condition_number();
+        result.summary.elapsed_s = start.elapsed().as_secs_f64();
+        result
+    }
+}
+
+/// Runs one configuration: deterministic given `config.seed`, single-threaded, so the
+/// result does not depend on how many runs execute in parallel. `elapsed_s` includes the
+/// setup (validation, design-matrix factorization, kernels).
+pub fn run(config: &McConfig) -> Result<McResult, SimError> {
+    let start = Instant::now();
+    let pipeline = Pipeline::new(config)?;
+    let mut result = pipeline.run();
+    result.summary.elapsed_s = start.elapsed().as_secs_f64();
+    Ok(result)
+}

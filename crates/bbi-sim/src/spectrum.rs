@@ -1,0 +1,240 @@
+//! Input CMB power spectra: CAMB text files and the embedded default.
+
+use std::f64::consts::PI;
+use std::path::Path;
+
+use crate::SimError;
+
+/// The default spectrum (WMAP-5 ΛCDM, lensed, tensors r = 0.1; CAMB `lensedtotCls`
+/// layout), made by `data/make_default_spectrum.py` and embedded so that nothing at run
+/// time needs the file or Python.
+const DEFAULT_SPECTRUM: &str = include_str!("../data/wmap5_lensedtotCls.dat");
+
+/// Column layout of a CAMB `.dat` file (every spectrum column holds D_ℓ = ℓ(ℓ+1)C_ℓ/2π
+/// in μK²).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CambLayout {
+    /// `*_lensedCls.dat`, `*_lensedtotCls.dat`, `*_totCls.dat`, `*_tensCls.dat`:
+    /// ℓ, TT, EE, BB, TE.
+    Lensed,
+    /// `*_scalCls.dat`: ℓ, TT, EE, TE (then lensing-potential columns); no BB.
+    Scalar,
+}
+
+impl CambLayout {
+    /// Layout implied by a CAMB file name (`scalCls` → [`Self::Scalar`]).
+    pub fn from_file_name(path: &Path) -> Self {
+        let name = path.file_name().map(|n| n.to_string_lossy().to_lowercase());
+        if name.is_some_and(|n| n.contains("scalcls")) {
+            Self::Scalar
+        } else {
+            Self::Lensed
+        }
+    }
+}
+
+/// C_ℓ^{TT,EE,BB,TE} in μK² (flat-sky: ⟨X̃(w)X̃*(w')⟩ = C_ℓ δ²(w − w'), ℓ = 2π|w|),
+/// tabulated at integer ℓ from 2 and linearly interpolated in D_ℓ between them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Spectrum {
+    /// First tabulated ℓ.
+    ell_min: usize,
+    /// D_ℓ rows [TT, EE, BB, TE] in μK² for ℓ = ell_min, ell_min + 1, ...
+    d_ell: Vec<[f64; 4]>,
+}
+
+/// C_ℓ of the four spectra at one (non-integer) ℓ.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Cl {
+    /// Temperature.
+    pub tt: f64,
+    /// E modes.
+    pub ee: f64,
+    /// B modes.
+    pub bb: f64,
+    /// Temperature–E cross spectrum.
+    pub te: f64,
+}
+
+impl Spectrum {
+    /// The embedded WMAP-5-like default.
+    pub fn wmap5_default() -> Self {
+        Self::from_camb_text(DEFAULT_SPECTRUM, CambLayout::Lensed)
+            .expect("embedded default spectrum parses")
+    }
+
+    /// Reads a CAMB `.dat` file; the layout follows from the file name.
+    pub fn from_camb_file(path: &Path) -> Result<Self, SimError> {
+        let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        Self::from_camb_text(&text, CambLayout::from_file_name(path)).map_err(|err| match err {
+            SimError::Spectrum { line, reason, .. } => SimError::Spectrum {
+                source_name: path.display().to_string(),
+                line,
+                reason,
+            },
+            other => other,
+        })
+    }
+
+    /// Parses CAMB text: whitespace-separated columns, `#` comments, consecutive integer ℓ.
+    pub fn from_camb_text(text: &str, layout: CambLayout) -> Result<Self, SimError> {
+        let bad = |line: usize, reason: String| SimError::Spectrum {
+            source_name: "CAMB text".to_owned(),
+            line,
+            reason,
+        };
+        let mut ell_min = None;
+        let mut d_ell = Vec::new();
+        for (index, raw) in text.lines().enumerate() {
+            let line_no = index + 1;
+            let line = raw.split('#').next().unwrap_or("").trim();
+            if line.is_empty() {
+                continue;
+            }
+            let values: Vec<f64> = line
+                .split_whitespace()
+                .map(str::parse)
+                .collect::<Result<_, _>>()
+                .map_err(|e| bad(line_no, format!("unparsable number ({e})")))?;
+            let needed = match layout {
+                CambLayout::Lensed => 5,
+                CambLayout::Scalar => 4,
+            };
+            if values.len() < needed {
+                return Err(bad(
+                    line_no,
+                    format!("{} columns, expected at least {needed}", values.len()),
+                ));
+            }
+            if values.iter().any(|v| !v.is_finite()) {
+                return Err(bad(line_no, "non-finite value".to_owned()));
+            }
+            let ell = values[0];
+            if ell.fract() != 0.0 || ell < 0.0 {
+                return Err(bad(
+                    line_no,
+                    format!("ℓ = {ell} is not a non-negative integer"),
+                ));
+            }
+            let ell = ell as usize;
+            let expected = ell_min.map_or(ell, |first| first + d_ell.len());
+            if ell != expected {
+                return Err(bad(line_no, format!("ℓ = {ell}, expected {expected}")));
+            }
+            ell_min.get_or_insert(ell);
+            let row = match layout {
+                CambLayout::Lensed => [values[1], values[2], values[3], values[4]],
+                CambLayout::Scalar => [values[1], values[2], 0.0, values[3]],
+            };
+            if row[0] < 0.0 || row[1] < 0.0 || row[2] < 0.0 {
+                return Err(bad(line_no, "negative auto spectrum".to_owned()));
+            }
+            d_ell.push(row);
+        }
+        let Some(ell_min) = ell_min else {
+            return Err(bad(0, "no data rows".to_owned()));
+        };
+        if d_ell.len() < 2 {
+            return Err(bad(0, "fewer than 2 multipoles".to_owned()));
+        }
+        Ok(Self { ell_min, d_ell })
+    }
+
+    /// Largest tabulated ℓ.
+    pub fn ell_max(&self) -> f64 {
+        (self.ell_min + self.d_ell.len() - 1) as f64
+    }
+
+    /// C_ℓ at a real ℓ; zero outside the tabulated range and below ℓ = 2 (no monopole or
+    /// dipole). |C_TE| ≤ √(C_TT C_EE) is enforced so every realization is well defined.
+    pub fn cl(&self, ell: f64) -> Cl {
+        let lo = self.ell_min.max(2) as f64;
+        if !(ell >= lo && ell <= self.ell_max()) {
+            return Cl::default();
+        }
+        let pos = ell - self.ell_min as f64;
+        let i = (pos.floor() as usize).min(self.d_ell.len() - 2);
+        let t = pos - i as f64;
+        let to_cl = 2.0 * PI / (ell * (ell + 1.0));
+        let d = |k: usize| (1.0 - t) * self.d_ell[i][k] + t * self.d_ell[i + 1][k];
+        let (tt, ee, bb) = (d(0) * to_cl, d(1) * to_cl, d(2) * to_cl);
+        let bound = (tt * ee).sqrt();
+        Cl {
+            tt,
+            ee,
+            bb,
+            te: (d(3) * to_cl).clamp(-bound, bound),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_spectrum_has_the_wmap5_shape() {
+        let s = Spectrum::wmap5_default();
+        assert_eq!(s.ell_max(), 2000.0);
+        // First acoustic peak of D_ℓ^TT near ℓ ≈ 220 at ~5700 μK².
+        let d_tt = |ell: f64| s.cl(ell).tt * ell * (ell + 1.0) / (2.0 * PI);
+        let peak = (150..300)
+            .map(f64::from)
+            .max_by(|a, b| d_tt(*a).total_cmp(&d_tt(*b)))
+            .unwrap();
+        assert!((200.0..240.0).contains(&peak), "peak at {peak}");
+        assert!((5000.0..6500.0).contains(&d_tt(peak)), "{}", d_tt(peak));
+        // EE two to three orders below TT at ℓ = 100; BB below EE.
+        let c = s.cl(100.0);
+        assert!(c.ee / c.tt > 1e-4 && c.ee / c.tt < 1e-2);
+        assert!(c.bb < c.ee && c.bb > 0.0);
+        assert_eq!(s.cl(1.5), Cl::default());
+    }
+
+    #[test]
+    fn interpolates_linearly_in_d_ell() {
+        let text = "# L TT EE BB TE\n2 10 1 0.1 2\n3 20 2 0.2 4\n";
+        let s = Spectrum::from_camb_text(text, CambLayout::Lensed).unwrap();
+        let ell = 2.5_f64;
+        let c = s.cl(ell);
+        let to_cl = 2.0 * PI / (ell * (ell + 1.0));
+        assert!((c.tt - 15.0 * to_cl).abs() < 1e-14);
+        assert!((c.bb - 0.15 * to_cl).abs() < 1e-15);
+        assert_eq!(s.cl(3.5), Cl::default());
+    }
+
+    #[test]
+    fn scalar_layout_has_no_bb_and_reads_te() {
+        let text = "2 10 1 3 7 8\n3 20 2 4 7 8\n";
+        let s = Spectrum::from_camb_text(text, CambLayout::Scalar).unwrap();
+        let c = s.cl(2.0);
+        assert_eq!(c.bb, 0.0);
+        assert!((c.te - 3.0 * 2.0 * PI / 6.0).abs() < 1e-14);
+        assert_eq!(
+            CambLayout::from_file_name(Path::new("x/test_scalCls.dat")),
+            CambLayout::Scalar
+        );
+    }
+
+    #[test]
+    fn bad_text_names_the_line() {
+        let err = Spectrum::from_camb_text("2 1 1 1 1\n4 1 1 1 1\n", CambLayout::Lensed)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("line 2") && err.contains("expected 3"),
+            "{err}"
+        );
+        let err = Spectrum::from_camb_text("2 1 x 1 1\n", CambLayout::Lensed)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("line 1"), "{err}");
+        let err = Spectrum::from_camb_file(Path::new("/nonexistent/a_lensedCls.dat"))
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("/nonexistent/a_lensedCls.dat"), "{err}");
+    }
+}

@@ -1,0 +1,501 @@
+//! Acceptance tests of issue 3 (small map counts; the full-size runs are `#[ignore]`d and
+//! quoted in the crate's report). Paper configuration: 16 horns, 15°, 90 GHz, 20% band.
+
+use bbi_physics::{Bandpass, PhaseLaw};
+use bbi_sim::{
+    McConfig, McResult, PhaseScheme, Pipeline, Reconstruction, SampleCount, SimError, run,
+};
+
+fn paper(
+    law: PhaseLaw,
+    n_subbands: usize,
+    reconstruction: Option<Reconstruction>,
+    n_maps: usize,
+) -> McConfig {
+    McConfig {
+        phase_law: law,
+        n_subbands,
+        reconstruction,
+        n_maps,
+        ..McConfig::default()
+    }
+}
+
+/// χ²/dof of the per-class TT or EE estimates against the sample variance 1/N_maps.
+fn chi2_per_dof(result: &McResult, spectrum: usize, n_maps: usize) -> f64 {
+    let terms: Vec<f64> = result
+        .classes
+        .iter()
+        .map(|c| (c.cl_rec[spectrum] / c.cl_in[spectrum] - 1.0).powi(2) * n_maps as f64)
+        .collect();
+    terms.iter().sum::<f64>() / terms.len() as f64
+}
+
+#[test]
+fn constant_law_monochromatic_is_exact_and_sample_variance_limited() {
+    let n_maps = 30;
+    let r = run(&paper(PhaseLaw::Constant, 1, None, n_maps)).unwrap();
+    let s = &r.summary;
+    assert_eq!((s.n_unknowns, s.n_samples), (192, 768));
+    assert!(s.vis_rel_err_i <= 1e-10, "{}", s.vis_rel_err_i);
+    assert!(s.vis_rel_err_pol <= 1e-10, "{}", s.vis_rel_err_pol);
+    assert!(s.leakage <= 1e-10, "{}", s.leakage);
+    // 24 classes: χ²_24/24 lies in [0.29, 2.13] with 99.9% probability.
+    for spectrum in [0, 1] {
+        let chi2 = chi2_per_dof(&r, spectrum, n_maps);
+        assert!(
+            (0.29..2.13).contains(&chi2),
+            "spectrum {spectrum}: χ²/dof = {chi2}"
+        );
+    }
+    assert!((s.rel_err_expected - 1.0 / 30f64.sqrt()).abs() < 1e-15);
+    assert!(
+        r.spectra
+            .iter()
+            .all(|row| row.rel_err.is_finite() && row.cl_in > 0.0)
+    );
+}
+
+#[test]
+fn linear_law_monochromatic_leaks_intensity_into_polarization() {
+    let r = run(&paper(PhaseLaw::Linear, 1, None, 20)).unwrap();
+    let s = &r.summary;
+    assert!(
+        s.rel_err_ee >= 10.0 * s.rel_err_tt,
+        "EE {} vs TT {}",
+        s.rel_err_ee,
+        s.rel_err_tt
+    );
+    // Paper §5: polarization power biased up by tens.
+    assert!(s.pol_power_bias > 10.0, "bias {}", s.pol_power_bias);
+    // The spurious polarization fraction of the paper's one-turn shifters sits at ≈ 0.1
+    // (0.105 for these 20 maps, 0.097 for 100): assert a margin below it, and ≥ 0.1 for
+    // delay lines spanning two turns, where the phase errors ΔΦ·(x − 1) double.
+    assert!(s.leakage >= 0.08, "leakage {}", s.leakage);
+    let two_turns = McConfig {
+        phase_range_turns: 2.0,
+        ..paper(PhaseLaw::Linear, 1, None, 20)
+    };
+    let leakage = run(&two_turns).unwrap().summary.leakage;
+    assert!(leakage >= 0.1, "two-turn leakage {leakage}");
+}
+
+#[test]
+fn linear_law_extended_matrix_restores_polarization() {
+    let n_maps = 20;
+    let r = run(&paper(PhaseLaw::Linear, 5, None, n_maps)).unwrap();
+    let s = &r.summary;
+    assert_eq!(s.n_unknowns, 16 * 24);
+    assert!(
+        s.rel_err_ee <= 2.0 * s.rel_err_expected,
+        "EE {} vs σ {}",
+        s.rel_err_ee,
+        s.rel_err_expected
+    );
+    let chi2 = chi2_per_dof(&r, 1, n_maps);
+    assert!(chi2 < 2.13, "EE χ²/dof = {chi2}");
+}
+
+#[test]
+fn leakage_falls_monotonically_with_sub_bands() {
+    let leak: Vec<f64> = (1..=3)
+        .map(|n| {
+            let r = run(&paper(
+                PhaseLaw::Linear,
+                n,
+                Some(Reconstruction::Extended),
+                4,
+            ))
+            .unwrap();
+            r.summary.leakage
+        })
+        .collect();
+    assert!(leak[0] > leak[1] && leak[1] > leak[2], "{leak:?}");
+}
+
+#[test]
+fn fully_sub_banded_matrix_has_negligible_leakage() {
+    // 3×3 horns keep the 8 n_vsb N_≠ = 288 unknowns quick in a debug build.
+    let config = McConfig {
+        n_horns: 9,
+        ..paper(PhaseLaw::Linear, 3, Some(Reconstruction::Full), 4)
+    };
+    let r = run(&config).unwrap();
+    assert_eq!(r.summary.n_unknowns, 8 * 3 * 12);
+    assert!(r.summary.leakage <= 1e-3, "leakage {}", r.summary.leakage);
+}
+
+#[test]
+fn noise_scatter_matches_the_least_squares_covariance() {
+    let config = McConfig {
+        n_horns: 9,
+        net_uk_sqrt_s: Some(300.0),
+        sample_time_s: 0.01,
+        ..McConfig::default()
+    };
+    let pipeline = Pipeline::new(&config).unwrap();
+    let sigma = pipeline.noise_sigma();
+    let (n_d, n) = (pipeline.n_samples(), pipeline.n_unknowns());
+    let trials = 300;
+    let noise = nalgebra::DMatrix::from_fn(n_d, trials, |_, _| 0.0);
+    let mut noise = noise;
+    for t in 0..trials {
+        noise.column_mut(t).copy_from_slice(&pipeline.noise(t));
+    }
+    let x = pipeline.solve(&noise);
+    // Independent covariance: (AᵀA)⁻¹ by Cholesky of the normal matrix.
+    let a = pipeline.design_matrix();
+    let cov = (a.transpose() * &a).cholesky().unwrap().inverse() * (sigma * sigma);
+    let mut ratios = Vec::with_capacity(n);
+    for i in 0..n {
+        let var = x.row(i).iter().map(|v| v * v).sum::<f64>() / trials as f64;
+        ratios.push(var / cov[(i, i)]);
+    }
+    let mean = ratios.iter().sum::<f64>() / n as f64;
+    assert!((mean - 1.0).abs() < 0.1, "mean ratio {mean}");
+    // One variance from 300 trials scatters by √(2/300) = 8%: 5σ.
+    assert!(ratios.iter().all(|r| (r - 1.0).abs() < 0.41), "{ratios:?}");
+    // Paper §2.5: σ_V² ≈ σ_s²/(N_eq² N_d), times the Gaussian-design (Wishart) inflation
+    // N_d/(N_d − n − 1) of E[(AᵀA)⁻¹].
+    let array = bbi_sim::HornArray {
+        side: 3,
+        spacing_lambda: 8.0,
+    };
+    let inflation = n_d as f64 / (n_d - n - 1) as f64;
+    for (c, class) in array.classes().iter().enumerate() {
+        let paper = sigma * sigma / ((class.n_eq() * class.n_eq()) as f64 * n_d as f64) * inflation;
+        let ratio = cov[(8 * c, 8 * c)] / paper;
+        assert!(
+            (ratio - 1.0).abs() < 0.25,
+            "class {:?}: {ratio}",
+            class.step
+        );
+    }
+}
+
+#[test]
+fn noisy_spectra_are_debiased() {
+    let n_maps = 30;
+    let config = McConfig {
+        net_uk_sqrt_s: Some(2000.0),
+        n_maps,
+        ..McConfig::default()
+    };
+    let r = run(&config).unwrap();
+    assert!(r.summary.sigma_vis_uk_sr > 0.0);
+    // Noise larger than the EE signal in some classes, still unbiased within (1+N/S)/√N.
+    let noisy = r
+        .spectra
+        .iter()
+        .filter(|s| s.spectrum == "EE")
+        .any(|s| s.rel_err_expected > 2.0 / (n_maps as f64 * s.n_classes as f64).sqrt());
+    assert!(noisy, "the test should be noise dominated somewhere");
+    for row in r.spectra.iter().filter(|s| s.spectrum != "BB") {
+        assert!(row.rel_err.abs() < 4.5 * row.rel_err_expected, "{row:?}");
+    }
+}
+
+#[test]
+fn runs_are_deterministic_given_the_seed() {
+    let config = paper(PhaseLaw::Linear, 2, None, 3);
+    let (mut a, mut b) = (run(&config).unwrap(), run(&config).unwrap());
+    a.summary.elapsed_s = 0.0;
+    b.summary.elapsed_s = 0.0;
+    assert_eq!(a, b);
+    let mut c = run(&McConfig { seed: 2, ..config }).unwrap();
+    c.summary.elapsed_s = 0.0;
+    assert_ne!(a, c);
+}
+
+#[test]
+fn other_schemes_and_options_give_finite_results() {
+    let base = paper(PhaseLaw::Linear, 2, None, 2);
+    let configs = [
+        McConfig {
+            phase_scheme: PhaseScheme::Affine,
+            n_horns: 9,
+            ..base.clone()
+        },
+        McConfig {
+            phase_scheme: PhaseScheme::Random,
+            n_horns: 9,
+            ..base.clone()
+        },
+        McConfig {
+            auto_terms: true,
+            ..base.clone()
+        },
+        McConfig {
+            beam_frequency_scaling: true,
+            ..base.clone()
+        },
+        McConfig {
+            bandpass: Bandpass::TopHat { bandwidth: 0.25 },
+            phase_range_turns: 2.5,
+            ..base.clone()
+        },
+        McConfig {
+            phase_law: PhaseLaw::tabulated(vec![0.5, 1.0, 1.5], vec![0.4, 1.0, 1.7]).unwrap(),
+            ..base.clone()
+        },
+    ];
+    for config in configs {
+        let r = run(&config).unwrap_or_else(|e| panic!("{config:?}: {e}"));
+        let s = &r.summary;
+        for v in [
+            s.leakage,
+            s.condition_number,
+            s.rel_err_tt,
+            s.rel_err_ee,
+            s.rel_err_bb,
+            s.vis_rel_err_i,
+            s.vis_rel_err_pol,
+            s.pol_power_bias,
+        ] {
+            assert!(v.is_finite(), "{config:?}: {s:?}");
+        }
+        assert!(r.spectra.iter().all(|row| row.cl_rec.is_finite()));
+    }
+}
+
+#[test]
+fn constant_law_is_exact_for_every_scheme_and_option() {
+    let base = McConfig {
+        n_maps: 2,
+        ..McConfig::default()
+    };
+    let configs = [
+        McConfig {
+            auto_terms: true,
+            ..base.clone()
+        },
+        McConfig {
+            beam_frequency_scaling: true,
+            ..base.clone()
+        },
+        McConfig {
+            bandpass: Bandpass::TopHat { bandwidth: 0.3 },
+            ..base.clone()
+        },
+        McConfig {
+            phase_scheme: PhaseScheme::Affine,
+            n_horns: 9,
+            n_phases: 7,
+            ..base.clone()
+        },
+        McConfig {
+            phase_scheme: PhaseScheme::Random,
+            n_horns: 9,
+            ..base.clone()
+        },
+    ];
+    for config in configs {
+        let s = run(&config).unwrap().summary;
+        let extra = if config.auto_terms { 3 } else { 0 };
+        let array = bbi_sim::HornArray {
+            side: config.side(),
+            spacing_lambda: config.horn_spacing_lambda,
+        };
+        assert_eq!(s.n_unknowns, 8 * array.n_classes() + extra);
+        assert!(
+            s.vis_rel_err_i < 1e-10 && s.vis_rel_err_pol < 1e-10 && s.leakage < 1e-10,
+            "{config:?}: {s:?}"
+        );
+    }
+}
+
+#[test]
+fn bad_configurations_are_rejected_before_any_work() {
+    let cases: Vec<(McConfig, &str)> = vec![
+        (
+            McConfig {
+                n_samples: SampleCount::Absolute(100),
+                ..McConfig::default()
+            },
+            "n_samples",
+        ),
+        (
+            McConfig {
+                n_samples: SampleCount::Factor(0.5),
+                ..McConfig::default()
+            },
+            "n_samples",
+        ),
+        (
+            McConfig {
+                n_phases: 1,
+                ..McConfig::default()
+            },
+            "n_phases",
+        ),
+        (
+            McConfig {
+                n_horns: 15,
+                ..McConfig::default()
+            },
+            "n_horns",
+        ),
+        (
+            McConfig {
+                n_horns: 1,
+                ..McConfig::default()
+            },
+            "n_horns",
+        ),
+        (
+            McConfig {
+                fwhm_deg: -1.0,
+                ..McConfig::default()
+            },
+            "fwhm_deg",
+        ),
+        (
+            McConfig {
+                bandpass: Bandpass::Gaussian { bandwidth: 3.0 },
+                ..McConfig::default()
+            },
+            "bandpass",
+        ),
+        (
+            McConfig {
+                n_subbands: 0,
+                ..McConfig::default()
+            },
+            "n_subbands",
+        ),
+        (
+            McConfig {
+                n_subbands: 5,
+                n_freq: 3,
+                phase_law: PhaseLaw::Linear,
+                ..McConfig::default()
+            },
+            "n_freq",
+        ),
+        (
+            McConfig {
+                n_subbands: 3,
+                ..McConfig::default()
+            },
+            "n_subbands",
+        ),
+        (
+            McConfig {
+                n_maps: 0,
+                ..McConfig::default()
+            },
+            "n_maps",
+        ),
+        (
+            McConfig {
+                phase_scheme: PhaseScheme::Affine,
+                n_phases: 5,
+                ..McConfig::default()
+            },
+            "n_phases",
+        ),
+        (
+            McConfig {
+                horn_spacing_lambda: f64::NAN,
+                ..McConfig::default()
+            },
+            "horn_spacing_lambda",
+        ),
+        (
+            McConfig {
+                net_uk_sqrt_s: Some(0.0),
+                ..McConfig::default()
+            },
+            "net_uk_sqrt_s",
+        ),
+        (
+            McConfig {
+                cl_file: Some("/nonexistent_lensedCls.dat".into()),
+                ..McConfig::default()
+            },
+            "cl_file",
+        ),
+    ];
+    for (config, parameter) in cases {
+        let err = run(&config).expect_err(parameter);
+        assert_eq!(err.parameter(), Some(parameter), "{err}");
+        assert!(!err.to_string().is_empty());
+    }
+    // Two phase values: every sine vanishes, so the Im columns do: singular.
+    let err = run(&McConfig {
+        n_phases: 2,
+        ..McConfig::default()
+    })
+    .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            SimError::Singular {
+                n_unknowns: 192,
+                ..
+            }
+        ),
+        "{err}"
+    );
+}
+
+/// Full-size runs quoted in the report: `cargo test -p bbi-sim --release -- --ignored --nocapture`.
+#[test]
+#[ignore = "full size (100 maps); run in release"]
+#[allow(
+    clippy::print_stdout,
+    reason = "prints the numbers quoted in the report"
+)]
+fn paper_configurations_full_size() {
+    let cases = [
+        (
+            "constant, monochromatic",
+            paper(PhaseLaw::Constant, 1, None, 100),
+        ),
+        (
+            "linear, monochromatic",
+            paper(PhaseLaw::Linear, 1, None, 100),
+        ),
+        (
+            "linear, extended n=5",
+            paper(PhaseLaw::Linear, 5, None, 100),
+        ),
+        (
+            "linear, full n=5",
+            paper(PhaseLaw::Linear, 5, Some(Reconstruction::Full), 100),
+        ),
+    ];
+    for (name, config) in cases {
+        let s = run(&config).unwrap().summary;
+        println!(
+            "{name}: unknowns {} N_d {} cond {:.3e} leakage {:.3e} rel_err TT {:.4} EE {:.4} BB {:.4} (expected {:.4}) vis err I {:.2e} pol {:.2e} pol bias {:.3} in {:.2} s",
+            s.n_unknowns,
+            s.n_samples,
+            s.condition_number,
+            s.leakage,
+            s.rel_err_tt,
+            s.rel_err_ee,
+            s.rel_err_bb,
+            s.rel_err_expected,
+            s.vis_rel_err_i,
+            s.vis_rel_err_pol,
+            s.pol_power_bias,
+            s.elapsed_s
+        );
+        let ext = (2..=5).map(|n| {
+            run(&McConfig {
+                n_maps: 4,
+                ..paper(PhaseLaw::Linear, n, None, 4)
+            })
+            .unwrap()
+            .summary
+            .leakage
+        });
+        if name.starts_with("linear, extended") {
+            println!(
+                "  extended leakage for n_vsb = 2..5: {:?}",
+                ext.collect::<Vec<_>>()
+            );
+        }
+    }
+}

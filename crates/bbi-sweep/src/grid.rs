@@ -1,0 +1,188 @@
+//! The grid of a spec: point ids, their parameter values and seeds, shards.
+
+use std::fmt;
+use std::str::FromStr;
+
+use sha2::{Digest, Sha256};
+
+use crate::params::{P, PARAMS, Value, param_index};
+use crate::spec::{Filter, Spec};
+
+/// One point of the grid.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Point {
+    /// Index in the grid (row-major over the spec's dimensions).
+    pub id: u64,
+    /// Seed of the point's random draws: a hash of the master seed and the values.
+    pub seed: u64,
+    /// Values of every parameter, indexed like [`PARAMS`].
+    pub values: Vec<Value>,
+}
+
+impl Point {
+    /// The value of parameter `p`.
+    pub fn get(&self, p: P) -> &Value {
+        &self.values[p as usize]
+    }
+
+    /// A float parameter.
+    pub fn f(&self, p: P) -> f64 {
+        self.get(p).as_f64()
+    }
+
+    /// An integer parameter.
+    pub fn i(&self, p: P) -> i64 {
+        self.get(p).as_i64()
+    }
+
+    /// A name parameter.
+    pub fn s(&self, p: P) -> &str {
+        self.get(p).as_str()
+    }
+
+    /// A boolean parameter.
+    pub fn b(&self, p: P) -> bool {
+        self.get(p).as_bool()
+    }
+
+    /// Whether the point passes a `where` filter.
+    pub fn matches(&self, filter: &Filter) -> bool {
+        filter.iter().all(|(name, wanted)| {
+            param_index(name).is_some_and(|i| wanted.iter().any(|w| w.matches(&self.values[i])))
+        })
+    }
+}
+
+/// The expanded grid of a spec; points are generated on demand.
+#[derive(Debug, Clone)]
+pub struct Grid {
+    seed: u64,
+    base: Vec<Value>,
+    /// Per dimension: parameter indices and rows of values.
+    dims: Vec<(Vec<usize>, Vec<Vec<Value>>)>,
+    n_points: u64,
+}
+
+impl Grid {
+    /// The grid of a validated spec.
+    pub fn new(spec: &Spec) -> Self {
+        let base = PARAMS
+            .iter()
+            .map(|p| {
+                spec.fixed
+                    .get(p.name)
+                    .cloned()
+                    .unwrap_or_else(|| p.default.value())
+            })
+            .collect();
+        let dims = spec
+            .dims
+            .iter()
+            .map(|d| {
+                let idx: Vec<usize> = d.keys().filter_map(|k| param_index(k)).collect();
+                let len = d.values().next().map_or(0, Vec::len);
+                let rows = (0..len)
+                    .map(|r| d.values().map(|vs| vs[r].clone()).collect())
+                    .collect();
+                (idx, rows)
+            })
+            .collect();
+        Self {
+            seed: spec.seed,
+            base,
+            dims,
+            n_points: spec.n_points(),
+        }
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> u64 {
+        self.n_points
+    }
+
+    /// Whether the grid is empty (never, for a validated spec).
+    pub fn is_empty(&self) -> bool {
+        self.n_points == 0
+    }
+
+    /// Point `id` (< [`Grid::len`]): the last dimension varies fastest.
+    pub fn point(&self, id: u64) -> Point {
+        let mut values = self.base.clone();
+        let mut rest = id;
+        for (idx, rows) in self.dims.iter().rev() {
+            let n = rows.len() as u64;
+            let row = &rows[(rest % n) as usize];
+            rest /= n;
+            for (i, v) in idx.iter().zip(row) {
+                values[*i] = v.clone();
+            }
+        }
+        let seed = point_seed(self.seed, &values);
+        Point { id, seed, values }
+    }
+
+    /// Ids of the points of `shard` (all points when `None`).
+    pub fn ids(&self, shard: Option<Shard>) -> Vec<u64> {
+        (0..self.n_points)
+            .filter(|id| shard.is_none_or(|s| s.contains(*id)))
+            .collect()
+    }
+}
+
+/// Seed of a point: SHA-256 of the master seed and every parameter's name and value,
+/// so it does not depend on the point's id, the shard or the thread that runs it.
+pub fn point_seed(master: u64, values: &[Value]) -> u64 {
+    use std::fmt::Write;
+    // Canonical text: name=value; with floats in Rust's shortest round-trip form.
+    let mut text = String::with_capacity(512);
+    for (p, v) in PARAMS.iter().zip(values) {
+        let _ = match v {
+            Value::Float(x) => write!(text, "{}={x:?};", p.name),
+            other => write!(text, "{}={other};", p.name),
+        };
+    }
+    let mut h = Sha256::new();
+    h.update(b"bbi point seed v1\0");
+    h.update(master.to_le_bytes());
+    h.update(text.as_bytes());
+    let d = h.finalize();
+    u64::from_le_bytes(d[..8].try_into().expect("8 bytes"))
+}
+
+/// The `I`-th of `N` deterministic slices of a grid: points with `id % N == I`
+/// (round-robin, so that every shard gets a similar mix of cheap and costly points).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// Slice index, 0-based.
+    pub index: u64,
+    /// Number of slices.
+    pub count: u64,
+}
+
+impl Shard {
+    /// Whether point `id` belongs to this shard.
+    pub fn contains(&self, id: u64) -> bool {
+        id % self.count == self.index
+    }
+}
+
+impl fmt::Display for Shard {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+impl FromStr for Shard {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let bad = || format!("{s:?}: expected I/N with 0 <= I < N, e.g. 0/4");
+        let (i, n) = s.split_once('/').ok_or_else(bad)?;
+        let index: u64 = i.trim().parse().map_err(|_| bad())?;
+        let count: u64 = n.trim().parse().map_err(|_| bad())?;
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Self { index, count })
+    }
+}

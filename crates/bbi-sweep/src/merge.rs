@@ -1,0 +1,219 @@
+//! `bbi merge`: shard folders of one sweep → one dataset, checking that the shards
+//! share the spec and together hold every point exactly once.
+
+use std::collections::{BTreeMap, HashMap};
+use std::path::{Path, PathBuf};
+
+use arrow_array::RecordBatch;
+
+use crate::error::SweepError;
+use crate::grid::Shard;
+use crate::runner::Manifest;
+use crate::schema::{Table, meta};
+use crate::spec::Spec;
+use crate::store::{Provenance, failures, point_ids, read_table, write_tables};
+
+/// What a merge produced.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MergeSummary {
+    /// Points in the merged dataset.
+    pub n_points: u64,
+    /// Input folders.
+    pub n_inputs: usize,
+    /// Failed points (id, error).
+    pub failures: Vec<(u64, String)>,
+}
+
+/// Compresses sorted ids into `a-b` ranges for messages (at most 20 shown).
+fn ranges(ids: &[u64]) -> String {
+    let mut parts = Vec::new();
+    let mut i = 0;
+    while i < ids.len() {
+        let mut j = i;
+        while j + 1 < ids.len() && ids[j + 1] == ids[j] + 1 {
+            j += 1;
+        }
+        parts.push(if i == j {
+            ids[i].to_string()
+        } else {
+            format!("{}-{}", ids[i], ids[j])
+        });
+        i = j + 1;
+    }
+    let n = parts.len();
+    if n > 20 {
+        parts.truncate(20);
+        parts.push(format!("... ({} more ranges)", n - 20));
+    }
+    parts.join(", ")
+}
+
+struct Input {
+    dir: PathBuf,
+    tables: BTreeMap<Table, Vec<RecordBatch>>,
+    metadata: BTreeMap<String, String>,
+    shard: Option<Shard>,
+}
+
+fn read_input(dir: &Path) -> Result<Input, SweepError> {
+    if dir.join(crate::store::PARTS_DIR).exists() {
+        return Err(SweepError::Merge(format!(
+            "{} is an unfinished sweep (it has a .parts folder): finish it with \
+             `bbi sweep SPEC --resume --out {}` first",
+            dir.display(),
+            dir.display()
+        )));
+    }
+    let mut tables = BTreeMap::new();
+    let mut metadata = BTreeMap::new();
+    for t in Table::ALL {
+        let path = dir.join(t.file_name());
+        if !path.exists() {
+            return Err(SweepError::Merge(format!(
+                "{} is not a complete sweep folder: {} is missing",
+                dir.display(),
+                t.file_name()
+            )));
+        }
+        let read = read_table(&path)?;
+        if t == Table::Points {
+            metadata = read.metadata;
+        }
+        tables.insert(t, read.batches);
+    }
+    let shard = Manifest::read(dir)?
+        .and_then(|m| m.shard)
+        .and_then(|s| s.parse().ok());
+    Ok(Input {
+        dir: dir.to_owned(),
+        tables,
+        metadata,
+        shard,
+    })
+}
+
+/// Merges complete shard folders into `out`.
+pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, SweepError> {
+    if inputs.is_empty() {
+        return Err(SweepError::Merge("no input folders given".to_owned()));
+    }
+    let read: Vec<Input> = inputs
+        .iter()
+        .map(|d| read_input(d))
+        .collect::<Result<_, _>>()?;
+    let hash_of = |i: &Input| i.metadata.get(meta::SPEC_HASH).cloned().unwrap_or_default();
+    let first_hash = hash_of(&read[0]);
+    let differing: Vec<String> = read
+        .iter()
+        .filter(|i| hash_of(i) != first_hash)
+        .map(|i| {
+            format!(
+                "{} ({})",
+                i.dir.display(),
+                &hash_of(i)[..12.min(hash_of(i).len())]
+            )
+        })
+        .collect();
+    if !differing.is_empty() {
+        return Err(SweepError::Merge(format!(
+            "the folders hold different sweeps: {} has spec hash {}, but {}",
+            read[0].dir.display(),
+            &first_hash[..12.min(first_hash.len())],
+            differing.join(", ")
+        )));
+    }
+    let spec_json = read[0]
+        .metadata
+        .get(meta::SPEC)
+        .cloned()
+        .unwrap_or_default();
+    let spec = Spec::from_normalized_json(&spec_json)
+        .map_err(|e| SweepError::format(read[0].dir.join(Table::Points.file_name()), e))?;
+    if spec.hash() != first_hash {
+        return Err(SweepError::format(
+            read[0].dir.join(Table::Points.file_name()),
+            "the stored spec does not match its stored hash",
+        ));
+    }
+    let mut owner: HashMap<u64, usize> = HashMap::new();
+    let mut duplicates = Vec::new();
+    for (k, input) in read.iter().enumerate() {
+        for b in &input.tables[&Table::Points] {
+            for &id in point_ids(b).values() {
+                if let Some(prev) = owner.insert(id, k) {
+                    duplicates.push((id, prev, k));
+                }
+            }
+        }
+    }
+    if let Some(&(id, a, b)) = duplicates.first() {
+        return Err(SweepError::Merge(format!(
+            "{} points appear twice, e.g. point {id} in both {} and {}",
+            duplicates.len(),
+            read[a].dir.display(),
+            read[b].dir.display()
+        )));
+    }
+    let n = spec.n_points();
+    let missing: Vec<u64> = (0..n).filter(|id| !owner.contains_key(id)).collect();
+    if !missing.is_empty() {
+        let count = read.iter().find_map(|i| i.shard).map(|s| s.count);
+        let shards = count
+            .map(|c| {
+                let mut s: Vec<u64> = missing.iter().map(|id| id % c).collect();
+                s.dedup();
+                s.sort_unstable();
+                s.dedup();
+                format!(
+                    " (from shard{} {} of {c})",
+                    if s.len() > 1 { "s" } else { "" },
+                    s.iter()
+                        .map(ToString::to_string)
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                )
+            })
+            .unwrap_or_default();
+        return Err(SweepError::Merge(format!(
+            "{} of {n} points are missing{shards}: ids {}",
+            missing.len(),
+            ranges(&missing)
+        )));
+    }
+    let prov = Provenance {
+        version: read[0]
+            .metadata
+            .get(meta::VERSION)
+            .cloned()
+            .unwrap_or_default(),
+        git_sha: read[0].metadata.get(meta::GIT_SHA).cloned(),
+    };
+    if let Some(old) = Manifest::read(out)?
+        && old.spec_hash != first_hash
+    {
+        return Err(SweepError::Conflict(format!(
+            "{} already holds another sweep (spec {}); choose another --out",
+            out.display(),
+            &old.spec_hash[..12.min(old.spec_hash.len())]
+        )));
+    }
+    std::fs::create_dir_all(out).map_err(|e| SweepError::io(out, e))?;
+    Manifest::new(&spec, None, &prov).write(out)?;
+    let mut tables: BTreeMap<Table, Vec<RecordBatch>> = BTreeMap::new();
+    let mut failed = Vec::new();
+    for input in read {
+        for (t, bs) in input.tables {
+            if t == Table::Points {
+                failed.extend(bs.iter().flat_map(failures));
+            }
+            tables.entry(t).or_default().extend(bs);
+        }
+    }
+    failed.sort_by_key(|f| f.0);
+    write_tables(out, &spec, &prov, &tables)?;
+    Ok(MergeSummary {
+        n_points: n,
+        n_inputs: inputs.len(),
+        failures: failed,
+    })
+}

@@ -1,0 +1,519 @@
+//! The registry of point parameters: every scalar a sweep can fix or vary, its type,
+//! default, allowed range and unit (the unit is part of the name, as in the tables).
+
+use std::fmt;
+
+use serde::{Deserialize, Serialize};
+
+/// A parameter's value type.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// 64-bit float (TOML integers are accepted and converted).
+    Float,
+    /// Integer.
+    Int,
+    /// One of a fixed set of names.
+    Str,
+    /// `true` / `false`.
+    Bool,
+}
+
+/// One parameter value. Serialized untagged, so floats keep their `.0` in JSON.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Value {
+    /// A boolean.
+    Bool(bool),
+    /// An integer.
+    Int(i64),
+    /// A float.
+    Float(f64),
+    /// A name.
+    Str(String),
+}
+
+impl Value {
+    /// The value as a float (integers convert; names and booleans give NaN).
+    pub fn as_f64(&self) -> f64 {
+        match self {
+            Self::Float(x) => *x,
+            Self::Int(i) => *i as f64,
+            Self::Bool(_) | Self::Str(_) => f64::NAN,
+        }
+    }
+
+    /// The value as an integer (0 for other kinds; the registry guarantees the kind).
+    pub fn as_i64(&self) -> i64 {
+        match self {
+            Self::Int(i) => *i,
+            _ => 0,
+        }
+    }
+
+    /// The value as a name ("" for other kinds).
+    pub fn as_str(&self) -> &str {
+        match self {
+            Self::Str(s) => s,
+            _ => "",
+        }
+    }
+
+    /// The value as a boolean (false for other kinds).
+    pub fn as_bool(&self) -> bool {
+        matches!(self, Self::Bool(true))
+    }
+
+    /// Equality used by `where` filters and duplicate checks: floats within a relative
+    /// 1e-9, so that a linspace value matches the number a user types.
+    pub fn matches(&self, other: &Self) -> bool {
+        match (self, other) {
+            (Self::Float(_) | Self::Int(_), Self::Float(_) | Self::Int(_)) => {
+                let (a, b) = (self.as_f64(), other.as_f64());
+                (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-300)
+            }
+            _ => self == other,
+        }
+    }
+}
+
+impl fmt::Display for Value {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Self::Bool(b) => write!(f, "{b}"),
+            Self::Int(i) => write!(f, "{i}"),
+            Self::Float(x) => write!(f, "{x}"),
+            Self::Str(s) => write!(f, "{s}"),
+        }
+    }
+}
+
+/// The allowed values of a parameter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Allowed {
+    /// A float interval; `open_lo`/`open_hi` exclude the bound.
+    Float {
+        /// Lower bound.
+        lo: f64,
+        /// Upper bound.
+        hi: f64,
+        /// Lower bound excluded.
+        open_lo: bool,
+        /// Upper bound excluded.
+        open_hi: bool,
+    },
+    /// An inclusive integer interval.
+    Int {
+        /// Lower bound.
+        lo: i64,
+        /// Upper bound.
+        hi: i64,
+    },
+    /// A perfect square in an inclusive interval (horn counts of square arrays).
+    Square {
+        /// Lower bound.
+        lo: i64,
+        /// Upper bound.
+        hi: i64,
+    },
+    /// One of these names.
+    Choice(&'static [&'static str]),
+    /// Any boolean.
+    Bool,
+}
+
+impl Allowed {
+    /// Whether `v` (already of the right kind) is allowed.
+    pub fn contains(&self, v: &Value) -> bool {
+        match (*self, v) {
+            (
+                Self::Float {
+                    lo,
+                    hi,
+                    open_lo,
+                    open_hi,
+                },
+                _,
+            ) => {
+                let x = v.as_f64();
+                x.is_finite()
+                    && (if open_lo { x > lo } else { x >= lo })
+                    && (if open_hi { x < hi } else { x <= hi })
+            }
+            (Self::Int { lo, hi }, Value::Int(i)) => (lo..=hi).contains(i),
+            (Self::Square { lo, hi }, Value::Int(i)) => {
+                let r = (*i as f64).sqrt().round() as i64;
+                (lo..=hi).contains(i) && r * r == *i
+            }
+            (Self::Choice(names), Value::Str(s)) => names.contains(&s.as_str()),
+            (Self::Bool, Value::Bool(_)) => true,
+            _ => false,
+        }
+    }
+}
+
+impl fmt::Display for Allowed {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            Self::Float {
+                lo,
+                hi,
+                open_lo,
+                open_hi,
+            } => write!(
+                f,
+                "{}{lo}, {hi}{}",
+                if open_lo { '(' } else { '[' },
+                if open_hi { ')' } else { ']' }
+            ),
+            Self::Int { lo, hi } => write!(f, "integers in [{lo}, {hi}]"),
+            Self::Square { lo, hi } => write!(f, "perfect squares in [{lo}, {hi}]"),
+            Self::Choice(names) => write!(f, "one of {}", names.join(", ")),
+            Self::Bool => write!(f, "true or false"),
+        }
+    }
+}
+
+/// A default value (static, so the registry can be a `static`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DefaultValue {
+    /// Float default.
+    F(f64),
+    /// Integer default.
+    I(i64),
+    /// Name default.
+    S(&'static str),
+    /// Boolean default.
+    B(bool),
+}
+
+impl DefaultValue {
+    /// The default as a [`Value`].
+    pub fn value(self) -> Value {
+        match self {
+            Self::F(x) => Value::Float(x),
+            Self::I(i) => Value::Int(i),
+            Self::S(s) => Value::Str(s.to_owned()),
+            Self::B(b) => Value::Bool(b),
+        }
+    }
+}
+
+/// Which stage reads a parameter (documentation and cost model only: every parameter
+/// is a column of `points.parquet` whatever the stages).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stage {
+    /// The analytic layer (and the MC, which shares the instrument).
+    Analytic,
+    /// The Monte-Carlo only.
+    Mc,
+}
+
+/// One sweepable point parameter.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ParamDef {
+    /// Name in specs and column name in `points.parquet` (carries the unit).
+    pub name: &'static str,
+    /// Value type.
+    pub kind: Kind,
+    /// Value when neither fixed nor swept.
+    pub default: DefaultValue,
+    /// Allowed values.
+    pub allowed: Allowed,
+    /// Unit ("" for dimensionless or names).
+    pub unit: &'static str,
+    /// Which stage reads it.
+    pub stage: Stage,
+    /// Meaning (used in docs/schema.md).
+    pub doc: &'static str,
+}
+
+const fn float(lo: f64, hi: f64, open_lo: bool, open_hi: bool) -> Allowed {
+    Allowed::Float {
+        lo,
+        hi,
+        open_lo,
+        open_hi,
+    }
+}
+
+/// Index of each parameter in [`PARAMS`] (and in a point's value vector).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(usize)]
+#[allow(missing_docs)]
+pub enum P {
+    Bandwidth,
+    Bandpass,
+    NSubbands,
+    FwhmDeg,
+    BeamFrequencyScaling,
+    Nu0Ghz,
+    TCmbK,
+    PhaseLaw,
+    KernelModel,
+    NHorns,
+    HornSpacingLambda,
+    PhaseRangeTurns,
+    PhaseScheme,
+    NPhases,
+    Reconstruction,
+    NSamplesFactor,
+    NFreq,
+    NMaps,
+    NetUkSqrtS,
+    SampleTimeS,
+    UvStep,
+    AutoTerms,
+}
+
+/// Every point parameter, in the canonical order: the order of the columns of
+/// `points.parquet` and of the grid's dimensions (earlier varies slower).
+pub static PARAMS: &[ParamDef] = &[
+    ParamDef {
+        name: "bandwidth",
+        kind: Kind::Float,
+        default: DefaultValue::F(0.2),
+        allowed: float(0.0, 2.0, true, true),
+        unit: "",
+        stage: Stage::Analytic,
+        doc: "paper bandwidth b = Δν/ν0 with Δν = ∫J dν / J(ν0)",
+    },
+    ParamDef {
+        name: "bandpass",
+        kind: Kind::Str,
+        default: DefaultValue::S("gaussian"),
+        allowed: Allowed::Choice(&["gaussian", "tophat"]),
+        unit: "",
+        stage: Stage::Analytic,
+        doc: "band shape",
+    },
+    ParamDef {
+        name: "n_subbands",
+        kind: Kind::Int,
+        default: DefaultValue::I(1),
+        allowed: Allowed::Int { lo: 1, hi: 64 },
+        unit: "",
+        stage: Stage::Analytic,
+        doc: "number of virtual sub-bands n (K_sp^SB, and n_vsb of the MC)",
+    },
+    ParamDef {
+        name: "fwhm_deg",
+        kind: Kind::Float,
+        default: DefaultValue::F(15.0),
+        allowed: float(0.0, 180.0, true, true),
+        unit: "deg",
+        stage: Stage::Analytic,
+        doc: "FWHM of the primary beam's power pattern at ν0",
+    },
+    ParamDef {
+        name: "beam_frequency_scaling",
+        kind: Kind::Bool,
+        default: DefaultValue::B(false),
+        allowed: Allowed::Bool,
+        unit: "",
+        stage: Stage::Analytic,
+        doc: "beam solid angle scales as (ν0/ν)² when true",
+    },
+    ParamDef {
+        name: "nu0_ghz",
+        kind: Kind::Float,
+        default: DefaultValue::F(90.0),
+        allowed: float(0.0, 10000.0, true, false),
+        unit: "GHz",
+        stage: Stage::Analytic,
+        doc: "central frequency ν0",
+    },
+    ParamDef {
+        name: "t_cmb_k",
+        kind: Kind::Float,
+        default: DefaultValue::F(2.725),
+        allowed: float(0.0, 1000.0, true, false),
+        unit: "K",
+        stage: Stage::Analytic,
+        doc: "black-body temperature of the refined kernel's Planck weighting",
+    },
+    ParamDef {
+        name: "phase_law",
+        kind: Kind::Str,
+        default: DefaultValue::S("constant"),
+        allowed: Allowed::Choice(&["constant", "linear"]),
+        unit: "",
+        stage: Stage::Mc,
+        doc: "phase-shifter law ΔΦ(ν): constant (achromatic) or linear (delay line)",
+    },
+    ParamDef {
+        name: "kernel_model",
+        kind: Kind::Str,
+        default: DefaultValue::S("approximate"),
+        allowed: Allowed::Choice(&["approximate", "refined"]),
+        unit: "",
+        stage: Stage::Analytic,
+        doc: "kernel of the derived ℓ quantities: approximate β̃ or refined β̃^T (§1.5)",
+    },
+    ParamDef {
+        name: "n_horns",
+        kind: Kind::Int,
+        default: DefaultValue::I(16),
+        allowed: Allowed::Square { lo: 4, hi: 1024 },
+        unit: "",
+        stage: Stage::Mc,
+        doc: "number of horns N_h of the square array",
+    },
+    ParamDef {
+        name: "horn_spacing_lambda",
+        kind: Kind::Float,
+        default: DefaultValue::F(8.0),
+        allowed: float(0.0, 1000.0, true, false),
+        unit: "λ0",
+        stage: Stage::Mc,
+        doc: "horn spacing d in wavelengths at ν0",
+    },
+    ParamDef {
+        name: "phase_range_turns",
+        kind: Kind::Float,
+        default: DefaultValue::F(1.0),
+        allowed: float(0.0, 1000.0, true, false),
+        unit: "turns",
+        stage: Stage::Mc,
+        doc: "range of the phase shifters' phases, in turns of 2π",
+    },
+    ParamDef {
+        name: "phase_scheme",
+        kind: Kind::Str,
+        default: DefaultValue::S("coherent"),
+        allowed: Allowed::Choice(&["coherent", "affine", "random"]),
+        unit: "",
+        stage: Stage::Mc,
+        doc: "phase sequences: idealized coherent classes, physical affine, or random",
+    },
+    ParamDef {
+        name: "n_phases",
+        kind: Kind::Int,
+        default: DefaultValue::I(15),
+        allowed: Allowed::Int { lo: 2, hi: 4096 },
+        unit: "",
+        stage: Stage::Mc,
+        doc: "number of discrete phase values N_φ",
+    },
+    ParamDef {
+        name: "reconstruction",
+        kind: Kind::Str,
+        default: DefaultValue::S("auto"),
+        allowed: Allowed::Choice(&["auto", "monochromatic", "extended", "full"]),
+        unit: "",
+        stage: Stage::Mc,
+        doc: "design matrix; auto = monochromatic for one sub-band, extended otherwise",
+    },
+    ParamDef {
+        name: "n_samples_factor",
+        kind: Kind::Float,
+        default: DefaultValue::F(4.0),
+        allowed: float(1.0, 1000.0, false, false),
+        unit: "",
+        stage: Stage::Mc,
+        doc: "number of bolometer samples N_d as a multiple of the number of unknowns",
+    },
+    ParamDef {
+        name: "n_freq",
+        kind: Kind::Int,
+        default: DefaultValue::I(32),
+        allowed: Allowed::Int { lo: 1, hi: 4096 },
+        unit: "",
+        stage: Stage::Mc,
+        doc: "frequency nodes of the MC band integral",
+    },
+    ParamDef {
+        name: "n_maps",
+        kind: Kind::Int,
+        default: DefaultValue::I(100),
+        allowed: Allowed::Int {
+            lo: 1,
+            hi: 1_000_000,
+        },
+        unit: "",
+        stage: Stage::Mc,
+        doc: "number of CMB sky realizations",
+    },
+    ParamDef {
+        name: "net_uk_sqrt_s",
+        kind: Kind::Float,
+        default: DefaultValue::F(0.0),
+        allowed: float(0.0, 1e9, false, false),
+        unit: "μK√s",
+        stage: Stage::Mc,
+        doc: "photon-noise NET per bolometer sample; 0 = noise-free",
+    },
+    ParamDef {
+        name: "sample_time_s",
+        kind: Kind::Float,
+        default: DefaultValue::F(1.0),
+        allowed: float(0.0, 1e9, true, false),
+        unit: "s",
+        stage: Stage::Mc,
+        doc: "integration time per bolometer sample (with net_uk_sqrt_s)",
+    },
+    ParamDef {
+        name: "uv_step",
+        kind: Kind::Float,
+        default: DefaultValue::F(0.25),
+        allowed: float(0.0, 1.0, true, false),
+        unit: "1/√Ω",
+        stage: Stage::Mc,
+        doc: "step of the MC sky's uv grid in units of 1/√Ω",
+    },
+    ParamDef {
+        name: "auto_terms",
+        kind: Kind::Bool,
+        default: DefaultValue::B(false),
+        allowed: Allowed::Bool,
+        unit: "",
+        stage: Stage::Mc,
+        doc: "model the offset and same-horn ∥⊥ terms as 3 extra unknowns",
+    },
+];
+
+/// The registry entry of a parameter name.
+pub fn param_index(name: &str) -> Option<usize> {
+    PARAMS.iter().position(|p| p.name == name)
+}
+
+/// The parameter names, for error messages.
+pub fn param_names() -> Vec<&'static str> {
+    PARAMS.iter().map(|p| p.name).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn index_enum_matches_registry() {
+        assert_eq!(PARAMS[P::Bandwidth as usize].name, "bandwidth");
+        assert_eq!(PARAMS[P::KernelModel as usize].name, "kernel_model");
+        assert_eq!(PARAMS[P::NHorns as usize].name, "n_horns");
+        assert_eq!(PARAMS[P::SampleTimeS as usize].name, "sample_time_s");
+        assert_eq!(PARAMS[P::AutoTerms as usize].name, "auto_terms");
+        assert_eq!(PARAMS.len(), P::AutoTerms as usize + 1);
+    }
+
+    #[test]
+    fn defaults_are_allowed() {
+        for p in PARAMS {
+            assert!(p.allowed.contains(&p.default.value()), "{}", p.name);
+        }
+    }
+
+    #[test]
+    fn ranges() {
+        let b = PARAMS[P::Bandwidth as usize].allowed;
+        assert!(!b.contains(&Value::Float(0.0)));
+        assert!(b.contains(&Value::Float(1.999)));
+        assert!(!b.contains(&Value::Float(2.0)));
+        assert_eq!(b.to_string(), "(0, 2)");
+        let h = PARAMS[P::NHorns as usize].allowed;
+        assert!(h.contains(&Value::Int(16)));
+        assert!(!h.contains(&Value::Int(15)));
+        assert!(Value::Float(0.30000000000000004).matches(&Value::Float(0.3)));
+        assert!(Value::Int(90).matches(&Value::Float(90.0)));
+        assert!(!Value::Float(0.3).matches(&Value::Float(0.31)));
+    }
+}

@@ -1,0 +1,489 @@
+//! The parallel point runner: validation, resume, batches of points on rayon, part
+//! files, interruption, and the final compaction into the four tables.
+
+use std::collections::{BTreeMap, HashSet};
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
+
+use arrow_array::RecordBatch;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::error::{SpecError, SpecErrors, SweepError};
+use crate::grid::{Grid, Point, Shard};
+use crate::params::{P, PARAMS};
+use crate::point::{evaluate, instrument, mc_config, wants};
+use crate::schema::Table;
+use crate::spec::Spec;
+use crate::store::{
+    Provenance, batches, failures, point_ids, read_parts, read_table, remove_parts, write_part,
+    write_tables,
+};
+
+/// Receives progress events from the runner (the library itself never prints).
+pub trait Observer: Sync {
+    /// Before the first point: how many will run now and how many were already done.
+    fn started(&self, to_run: u64, already_done: u64) {
+        let _ = (to_run, already_done);
+    }
+    /// After each point.
+    fn point_done(&self, point_id: u64, ok: bool) {
+        let _ = (point_id, ok);
+    }
+    /// Every point is done; the final tables are being written.
+    fn writing(&self) {}
+}
+
+/// How to run a sweep.
+pub struct RunOptions<'a> {
+    /// Results folder.
+    pub out_dir: PathBuf,
+    /// Keep the completed points of an earlier run of the same spec.
+    pub resume: bool,
+    /// Run only this slice of the grid.
+    pub shard: Option<Shard>,
+    /// Stored in the tables' metadata.
+    pub provenance: Provenance,
+    /// Set to stop: running points finish and are kept, no new point starts.
+    pub cancel: Option<&'a AtomicBool>,
+    /// Progress events.
+    pub observer: Option<&'a dyn Observer>,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunSummary {
+    /// Points of the grid (or shard).
+    pub n_points: u64,
+    /// Points already completed by an earlier run.
+    pub n_resumed: u64,
+    /// Points evaluated by this run.
+    pub n_run: u64,
+    /// Failed points (id, error), over the whole dataset when complete.
+    pub failures: Vec<(u64, String)>,
+    /// The run stopped on the cancel flag; the final tables were not written.
+    pub interrupted: bool,
+    /// Wall time in s.
+    pub elapsed_s: f64,
+}
+
+/// `sweep.json` in a results folder: what the folder holds, checked on `--resume`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Manifest {
+    /// SHA-256 of the normalized spec.
+    pub spec_hash: String,
+    /// `I/N` when the folder holds one shard.
+    pub shard: Option<String>,
+    /// bbi version that created the folder.
+    pub version: String,
+    /// Git commit, when known.
+    pub git_sha: Option<String>,
+    /// The normalized spec.
+    pub spec: serde_json::Value,
+}
+
+/// File name of the manifest.
+pub const MANIFEST: &str = "sweep.json";
+
+impl Manifest {
+    pub(crate) fn new(spec: &Spec, shard: Option<Shard>, prov: &Provenance) -> Self {
+        Self {
+            spec_hash: spec.hash(),
+            shard: shard.map(|s| s.to_string()),
+            version: prov.version.clone(),
+            git_sha: prov.git_sha.clone(),
+            spec: serde_json::from_str(&spec.normalized_json()).expect("valid JSON"),
+        }
+    }
+
+    /// Reads `dir/sweep.json` (`None` when absent).
+    pub fn read(dir: &Path) -> Result<Option<Self>, SweepError> {
+        let path = dir.join(MANIFEST);
+        match fs::read_to_string(&path) {
+            Ok(text) => serde_json::from_str(&text)
+                .map(Some)
+                .map_err(|e| SweepError::format(&path, e)),
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+            Err(e) => Err(SweepError::io(&path, e)),
+        }
+    }
+
+    pub(crate) fn write(&self, dir: &Path) -> Result<(), SweepError> {
+        let path = dir.join(MANIFEST);
+        let tmp = dir.join(".sweep.json.tmp");
+        let text = serde_json::to_string_pretty(self).expect("serializable") + "\n";
+        fs::write(&tmp, text).map_err(|e| SweepError::io(&tmp, e))?;
+        fs::rename(&tmp, &path).map_err(|e| SweepError::io(&path, e))
+    }
+
+    /// The spec it records.
+    pub fn spec(&self) -> Result<Spec, SweepError> {
+        Spec::from_normalized_json(&self.spec.to_string())
+            .map_err(|e| SweepError::format(MANIFEST, e))
+    }
+}
+
+/// Estimated size and cost of a sweep (for `--dry-run`).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Estimate {
+    /// Points.
+    pub n_points: u64,
+    /// Points with the MC stage.
+    pub n_mc_points: u64,
+    /// Rows of `ell.parquet`.
+    pub n_ell_rows: u64,
+    /// Rows of `kernels.parquet`.
+    pub n_kernel_rows: u64,
+    /// Estimated CPU time in core-seconds.
+    pub core_seconds: f64,
+}
+
+/// Rough cost model of one MC point in core-seconds: sky synthesis and sample
+/// accumulation per map, plus the least-squares factorization (U² N_d).
+fn mc_cost_s(p: &Point) -> f64 {
+    let side = (p.i(P::NHorns) as f64).sqrt();
+    let classes = ((2.0 * side - 1.0).powi(2) - 1.0) / 2.0;
+    let nsb = p.i(P::NSubbands) as f64;
+    let per_class = match (p.s(P::Reconstruction), nsb > 1.0) {
+        ("full", _) => 8.0 * nsb,
+        ("monochromatic", _) | ("auto", false) => 8.0,
+        _ => 2.0 * nsb + 6.0,
+    };
+    let unknowns = per_class * classes;
+    let n_d = p.f(P::NSamplesFactor) * unknowns;
+    let maps = p.i(P::NMaps) as f64;
+    let freq = p.i(P::NFreq) as f64;
+    1e-3 + maps * (2e-3 + n_d * freq * classes * 8.0 * 2e-9) + unknowns * unknowns * n_d * 1e-9
+}
+
+fn analytic_cost_s(spec: &Spec, p: &Point, kernels: bool) -> f64 {
+    let per_row = if p.s(P::KernelModel) == "refined" {
+        2e-5
+    } else {
+        3e-7
+    };
+    let kernel_rows = if kernels {
+        spec.kernels
+            .as_ref()
+            .map_or(0.0, |k| (k.ell0.len() * k.n_points * 3) as f64)
+    } else {
+        0.0
+    };
+    5e-6 + spec.ell.len() as f64 * per_row + kernel_rows * 2e-6
+}
+
+/// Size and estimated cost of the points of `shard`.
+pub fn estimate(spec: &Spec, shard: Option<Shard>) -> Estimate {
+    let grid = Grid::new(spec);
+    let mut e = Estimate {
+        n_points: 0,
+        n_mc_points: 0,
+        n_ell_rows: 0,
+        n_kernel_rows: 0,
+        core_seconds: 0.0,
+    };
+    for id in grid.ids(shard) {
+        let p = grid.point(id);
+        let (kernels, mc) = wants(spec, &p);
+        e.n_points += 1;
+        if spec.runs_analytic() {
+            e.n_ell_rows += spec.ell.len() as u64;
+            e.core_seconds += analytic_cost_s(spec, &p, kernels);
+        }
+        if kernels && let Some(k) = &spec.kernels {
+            e.n_kernel_rows += (k.ell0.len() * k.n_points * 3) as u64;
+        }
+        if mc {
+            e.n_mc_points += 1;
+            e.core_seconds += mc_cost_s(&p);
+        }
+    }
+    e
+}
+
+/// The parameters that vary between points, as `name=value` pairs.
+pub fn describe(spec: &Spec, p: &Point) -> String {
+    PARAMS
+        .iter()
+        .enumerate()
+        .filter(|(_, d)| spec.dims.iter().any(|dim| dim.contains_key(d.name)))
+        .map(|(i, d)| format!("{}={}", d.name, p.values[i]))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// Builds every point's instrument (and MC configuration where the MC runs) before
+/// any work, so that a value the physics rejects is reported against the spec.
+pub fn validate_points(spec: &Spec, shard: Option<Shard>) -> Result<(), SpecErrors> {
+    const MAX_ERRORS: usize = 20;
+    let grid = Grid::new(spec);
+    let found: Vec<(u64, &str, String)> = grid
+        .ids(shard)
+        .into_par_iter()
+        .flat_map_iter(|id| {
+            let p = grid.point(id);
+            let (_, mc) = wants(spec, &p);
+            let mut found: Vec<(u64, &str, String)> = Vec::new();
+            if spec.runs_analytic()
+                && let Err(e) = instrument(&p)
+            {
+                let param = match &e {
+                    bbi_physics::PhysicsError::OutOfRange { parameter, .. } => *parameter,
+                    bbi_physics::PhysicsError::Table { .. } => "bandpass",
+                };
+                found.push((id, param, e.to_string()));
+            }
+            if mc {
+                let checked = mc_config(&p)
+                    .map_err(bbi_sim::SimError::from)
+                    .and_then(|c| c.validate());
+                if let Err(e) = checked {
+                    found.push((id, e.parameter().unwrap_or(""), e.to_string()));
+                }
+            }
+            found
+        })
+        .collect();
+    let mut errors: Vec<SpecError> = Vec::new();
+    let mut seen = HashSet::new();
+    for (id, param, message) in found {
+        let param = match param {
+            "omega_sr" => "fwhm_deg",
+            "bandpass" => "bandwidth",
+            "n_samples" => "n_samples_factor",
+            other => other,
+        };
+        if seen.insert((param.to_owned(), message.clone())) && errors.len() < MAX_ERRORS {
+            let msg = format!("point {id} ({}): {message}", describe(spec, &grid.point(id)));
+            errors.push(spec.location_of(param).error(msg));
+        }
+    }
+    if errors.is_empty() {
+        Ok(())
+    } else {
+        Err(SpecErrors(errors))
+    }
+}
+
+/// Batches of points: at most `row_group_points` points and about two core-seconds
+/// each, so that an interruption loses little work and MC points spread over threads.
+fn chunks(spec: &Spec, grid: &Grid, ids: &[u64]) -> Vec<Vec<u64>> {
+    const CHUNK_COST_S: f64 = 2.0;
+    if !spec.runs_mc() {
+        // Analytic points cost about the same: no need to build them to cost them.
+        return ids.chunks(spec.row_group_points).map(<[u64]>::to_vec).collect();
+    }
+    let mut out = Vec::new();
+    let mut cur = Vec::new();
+    let mut cost = 0.0;
+    for &id in ids {
+        let p = grid.point(id);
+        let (kernels, mc) = wants(spec, &p);
+        cost += analytic_cost_s(spec, &p, kernels) + if mc { mc_cost_s(&p) } else { 0.0 };
+        cur.push(id);
+        if cur.len() >= spec.row_group_points || cost >= CHUNK_COST_S {
+            out.push(std::mem::take(&mut cur));
+            cost = 0.0;
+        }
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
+fn finals_exist(out: &Path) -> bool {
+    Table::ALL.iter().all(|t| out.join(t.file_name()).exists())
+}
+
+/// Batches of earlier runs: the parts if any (flag true), else complete final tables.
+fn previous(out: &Path) -> Result<(Vec<[RecordBatch; 4]>, bool), SweepError> {
+    let parts = read_parts(out)?;
+    if !parts.is_empty() || !finals_exist(out) {
+        return Ok((parts, true));
+    }
+    let mut tables = Vec::new();
+    for t in Table::ALL {
+        let read = read_table(&out.join(t.file_name()))?;
+        tables.push(
+            arrow_select::concat::concat_batches(&t.schema(), &read.batches)
+                .map_err(|e| SweepError::format(out.join(t.file_name()), e))?,
+        );
+    }
+    let [a, b, c, d]: [RecordBatch; 4] = tables.try_into().expect("four tables");
+    Ok((vec![[a, b, c, d]], false))
+}
+
+/// Checks the folder against the spec and records the spec in `sweep.json`.
+fn prepare(spec: &Spec, opts: &RunOptions<'_>) -> Result<(), SweepError> {
+    let out = &opts.out_dir;
+    let new = Manifest::new(spec, opts.shard, &opts.provenance);
+    if let Some(old) = Manifest::read(out)? {
+        if !opts.resume {
+            return Err(SweepError::Conflict(format!(
+                "{} already holds sweep results (spec {}); pass --resume to finish them or \
+                 choose another --out",
+                out.display(),
+                &old.spec_hash[..12.min(old.spec_hash.len())]
+            )));
+        }
+        if old.spec_hash != new.spec_hash {
+            return Err(SweepError::Conflict(format!(
+                "refusing to resume {}: the spec changed since it was started (normalized spec \
+                 hash {} then, {} now); run it into a new --out folder",
+                out.display(),
+                &old.spec_hash[..12.min(old.spec_hash.len())],
+                &new.spec_hash[..12]
+            )));
+        }
+        if old.shard != new.shard {
+            return Err(SweepError::Conflict(format!(
+                "refusing to resume {}: it holds shard {}, not {}",
+                out.display(),
+                old.shard.as_deref().unwrap_or("(all points)"),
+                new.shard.as_deref().unwrap_or("(all points)")
+            )));
+        }
+        return Ok(());
+    }
+    fs::create_dir_all(out).map_err(|e| SweepError::io(out, e))?;
+    new.write(out)
+}
+
+/// Runs a validated spec into `opts.out_dir` on the current rayon pool.
+pub fn run_sweep(spec: &Spec, opts: &RunOptions<'_>) -> Result<RunSummary, SweepError> {
+    let start = Instant::now();
+    validate_points(spec, opts.shard)?;
+    prepare(spec, opts)?;
+    let out = &opts.out_dir;
+    let grid = Grid::new(spec);
+    let planned = grid.ids(opts.shard);
+    let (mut done_batches, from_parts) = previous(out)?;
+    let done: HashSet<u64> = done_batches
+        .iter()
+        .flat_map(|t| point_ids(&t[0]).values().iter().copied())
+        .collect();
+    let planned_set: HashSet<u64> = planned.iter().copied().collect();
+    if let Some(extra) = done.iter().find(|id| !planned_set.contains(id)) {
+        return Err(SweepError::Conflict(format!(
+            "{} holds point {extra}, which is not part of this run",
+            out.display()
+        )));
+    }
+    let todo: Vec<u64> = planned
+        .iter()
+        .copied()
+        .filter(|id| !done.contains(id))
+        .collect();
+    let n_resumed = (planned.len() - todo.len()) as u64;
+    if let Some(o) = opts.observer {
+        o.started(todo.len() as u64, n_resumed);
+    }
+    let cancelled = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+    let new_parts: Mutex<Vec<[RecordBatch; 4]>> = Mutex::new(Vec::new());
+    let n_run = std::sync::atomic::AtomicU64::new(0);
+    let work = chunks(spec, &grid, &todo);
+    work.par_iter()
+        .with_max_len(1)
+        .try_for_each(|chunk| -> Result<(), SweepError> {
+            if cancelled() {
+                return Ok(());
+            }
+            let outcomes: Vec<_> = chunk
+                .par_iter()
+                .with_max_len(1)
+                .filter_map(|&id| {
+                    if cancelled() {
+                        return None;
+                    }
+                    let o = evaluate(spec, grid.point(id));
+                    if let Some(obs) = opts.observer {
+                        obs.point_done(id, o.error.is_none());
+                    }
+                    Some(o)
+                })
+                .collect();
+            let Some(first) = outcomes.first() else {
+                return Ok(());
+            };
+            let tables = batches(&outcomes);
+            write_part(out, first.point.id, &tables)?;
+            n_run.fetch_add(outcomes.len() as u64, Ordering::Relaxed);
+            new_parts
+                .lock()
+                .expect("no panics hold the lock")
+                .push(tables);
+            Ok(())
+        })?;
+    let n_run = n_run.into_inner();
+    done_batches.extend(new_parts.into_inner().expect("no panics hold the lock"));
+    let all_failures = || {
+        let mut f: Vec<(u64, String)> = done_batches.iter().flat_map(|t| failures(&t[0])).collect();
+        f.sort_by_key(|x| x.0);
+        f
+    };
+    let complete = n_resumed + n_run == planned.len() as u64;
+    if !complete {
+        return Ok(RunSummary {
+            n_points: planned.len() as u64,
+            n_resumed,
+            n_run,
+            failures: all_failures(),
+            interrupted: true,
+            elapsed_s: start.elapsed().as_secs_f64(),
+        });
+    }
+    if let Some(o) = opts.observer {
+        o.writing();
+    }
+    if n_run > 0 || from_parts {
+        let mut inputs: BTreeMap<Table, Vec<RecordBatch>> = BTreeMap::new();
+        for tables in &done_batches {
+            for (t, b) in Table::ALL.iter().zip(tables) {
+                inputs.entry(*t).or_default().push(b.clone());
+            }
+        }
+        write_tables(out, spec, &opts.provenance, &inputs)?;
+    }
+    remove_parts(out)?;
+    Ok(RunSummary {
+        n_points: planned.len() as u64,
+        n_resumed,
+        n_run,
+        failures: all_failures(),
+        interrupted: false,
+        elapsed_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// A human-readable summary of failed points: counts per distinct error, then the first
+/// `limit` points with their errors.
+pub fn failure_report(failures: &[(u64, String)], limit: usize) -> String {
+    let mut by_error: BTreeMap<&str, usize> = BTreeMap::new();
+    for (_, e) in failures {
+        *by_error.entry(e.as_str()).or_default() += 1;
+    }
+    let mut counts: Vec<(&str, usize)> = by_error.into_iter().collect();
+    counts.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(b.0)));
+    let mut lines = vec![format!("{} point(s) failed:", failures.len())];
+    lines.extend(
+        counts
+            .iter()
+            .take(limit)
+            .map(|(e, n)| format!("  {n} x {e}")),
+    );
+    let ids: Vec<String> = failures
+        .iter()
+        .take(limit)
+        .map(|f| f.0.to_string())
+        .collect();
+    lines.push(format!(
+        "  point ids: {}{}",
+        ids.join(", "),
+        if failures.len() > limit { ", ..." } else { "" }
+    ));
+    lines.join("\n")
+}

@@ -1,0 +1,537 @@
+//! The results store: point outcomes → Arrow batches → part files (Arrow IPC, renamed
+//! atomically into `.parts/`) → final Parquet tables (zstd, one row group per group of
+//! `row_group_points` points in point-id order, written to a temporary name and renamed).
+//!
+//! The final layout is a function of the rows alone (sorted by point id, grouped by
+//! count), so a run with any thread count, a resumed run and a merge of shards write the
+//! same bytes, up to the `elapsed_s` column.
+
+use std::collections::BTreeMap;
+use std::fs::{self, File};
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use arrow_array::{
+    Array, ArrayRef, BooleanArray, Float64Array, Int64Array, RecordBatch, StringArray, UInt64Array,
+};
+use arrow_schema::{DataType, SchemaRef};
+use bbi_physics::{EllRecord, KernelProfileRow};
+use bbi_sim::McResult;
+use parquet::arrow::ArrowWriter;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::basic::{Compression, ZstdLevel};
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+use parquet::schema::types::ColumnPath;
+
+use crate::error::SweepError;
+use crate::grid::Point;
+use crate::params::{Kind, PARAMS};
+use crate::schema::{MC_COLUMNS, SCHEMA_VERSION, STATUS_FAILED, STATUS_OK, Table, col, meta};
+use crate::spec::Spec;
+
+/// Everything one point produced.
+#[derive(Debug, Clone)]
+pub struct PointOutcome {
+    /// The point.
+    pub point: Point,
+    /// Whether the MC stage was scheduled for it.
+    pub mc_run: bool,
+    /// Error text of the stages that failed (`None`: every stage succeeded).
+    pub error: Option<String>,
+    /// Wall time in s.
+    pub elapsed_s: f64,
+    /// Analytic rows.
+    pub ell: Vec<EllRecord>,
+    /// Kernel profile rows.
+    pub kernels: Vec<KernelProfileRow>,
+    /// MC result.
+    pub mc: Option<McResult>,
+}
+
+/// Who wrote a dataset: stored in every table's key–value metadata.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Provenance {
+    /// Version of the bbi binary.
+    pub version: String,
+    /// Git commit of the sources, when known.
+    pub git_sha: Option<String>,
+}
+
+/// The four tables' batches for a set of outcomes, in [`Table::ALL`] order.
+pub(crate) fn batches(outcomes: &[PointOutcome]) -> [RecordBatch; 4] {
+    [
+        points_batch(outcomes),
+        ell_batch(outcomes),
+        kernels_batch(outcomes),
+        mc_batch(outcomes),
+    ]
+}
+
+fn floats(v: impl Iterator<Item = f64>) -> ArrayRef {
+    Arc::new(Float64Array::from_iter_values(v))
+}
+
+fn ids_repeated<'a, T: 'a>(
+    outcomes: &'a [PointOutcome],
+    rows: impl Fn(&'a PointOutcome) -> &'a [T],
+) -> ArrayRef {
+    Arc::new(UInt64Array::from_iter_values(
+        outcomes
+            .iter()
+            .flat_map(|o| std::iter::repeat_n(o.point.id, rows(o).len())),
+    ))
+}
+
+fn batch(table: Table, columns: Vec<ArrayRef>) -> RecordBatch {
+    RecordBatch::try_new(table.schema(), columns).expect("columns match the table schema")
+}
+
+/// The MC scalar column `name` of a summary (counts as floats, converted by the caller).
+fn mc_scalar(name: &str, s: &bbi_sim::McSummary) -> f64 {
+    match name {
+        col::LEAKAGE => s.leakage,
+        col::CONDITION_NUMBER => s.condition_number,
+        col::N_UNKNOWNS => s.n_unknowns as f64,
+        col::N_SAMPLES => s.n_samples as f64,
+        col::REL_ERR_TT => s.rel_err_tt,
+        col::REL_ERR_EE => s.rel_err_ee,
+        col::REL_ERR_BB => s.rel_err_bb,
+        col::REL_ERR_EXPECTED => s.rel_err_expected,
+        col::VIS_REL_ERR_I => s.vis_rel_err_i,
+        col::VIS_REL_ERR_POL => s.vis_rel_err_pol,
+        col::POL_POWER_BIAS => s.pol_power_bias,
+        col::SIGMA_VIS_UK_SR => s.sigma_vis_uk_sr,
+        other => unreachable!("{other} is not an MC column"),
+    }
+}
+
+fn points_batch(outcomes: &[PointOutcome]) -> RecordBatch {
+    let mut cols: Vec<ArrayRef> = vec![Arc::new(UInt64Array::from_iter_values(
+        outcomes.iter().map(|o| o.point.id),
+    ))];
+    for (i, p) in PARAMS.iter().enumerate() {
+        let vals = outcomes.iter().map(|o| &o.point.values[i]);
+        cols.push(match p.kind {
+            Kind::Float => floats(vals.map(crate::params::Value::as_f64)),
+            Kind::Int => Arc::new(Int64Array::from_iter_values(
+                vals.map(super::params::Value::as_i64),
+            )),
+            Kind::Str => Arc::new(StringArray::from_iter_values(
+                vals.map(super::params::Value::as_str),
+            )),
+            Kind::Bool => Arc::new(BooleanArray::from(
+                vals.map(super::params::Value::as_bool).collect::<Vec<_>>(),
+            )),
+        });
+    }
+    cols.push(Arc::new(UInt64Array::from_iter_values(
+        outcomes.iter().map(|o| o.point.seed),
+    )));
+    cols.push(Arc::new(BooleanArray::from(
+        outcomes.iter().map(|o| o.mc_run).collect::<Vec<_>>(),
+    )));
+    for name in MC_COLUMNS {
+        let vals = outcomes
+            .iter()
+            .map(|o| o.mc.as_ref().map(|m| mc_scalar(name, &m.summary)));
+        cols.push(if crate::schema::mc_column_type(name) == DataType::Int64 {
+            Arc::new(vals.map(|v| v.map(|x| x as i64)).collect::<Int64Array>())
+        } else {
+            Arc::new(vals.collect::<Float64Array>())
+        });
+    }
+    cols.push(Arc::new(StringArray::from_iter_values(
+        outcomes.iter().map(|o| {
+            if o.error.is_none() {
+                STATUS_OK
+            } else {
+                STATUS_FAILED
+            }
+        }),
+    )));
+    cols.push(Arc::new(
+        outcomes
+            .iter()
+            .map(|o| o.error.as_deref())
+            .collect::<StringArray>(),
+    ));
+    cols.push(floats(outcomes.iter().map(|o| o.elapsed_s)));
+    batch(Table::Points, cols)
+}
+
+fn ell_batch(outcomes: &[PointOutcome]) -> RecordBatch {
+    let rows = || outcomes.iter().flat_map(|o| o.ell.iter());
+    let fields: [fn(&EllRecord) -> f64; 7] = [
+        |r| r.ell,
+        |r| r.kappa1,
+        |r| r.omega_s_sr,
+        |r| r.k_sp,
+        |r| r.k_sp_subband,
+        |r| r.subband_inefficiency,
+        |r| r.ell_centroid_shift,
+    ];
+    let mut cols = vec![ids_repeated(outcomes, |o| &o.ell)];
+    cols.extend(fields.iter().map(|f| floats(rows().map(f))));
+    batch(Table::Ell, cols)
+}
+
+fn kernels_batch(outcomes: &[PointOutcome]) -> RecordBatch {
+    let rows = || outcomes.iter().flat_map(|o| o.kernels.iter());
+    batch(
+        Table::Kernels,
+        vec![
+            ids_repeated(outcomes, |o| &o.kernels),
+            floats(rows().map(|r| r.ell0)),
+            floats(rows().map(|r| r.w_over_u0)),
+            Arc::new(StringArray::from_iter_values(rows().map(|r| r.kernel))),
+            floats(rows().map(|r| r.value)),
+        ],
+    )
+}
+
+fn spectra(o: &PointOutcome) -> &[bbi_sim::SpectrumRow] {
+    o.mc.as_ref().map_or(&[][..], |m| &m.spectra[..])
+}
+
+fn mc_batch(outcomes: &[PointOutcome]) -> RecordBatch {
+    let rows = || outcomes.iter().flat_map(|o| spectra(o).iter());
+    batch(
+        Table::McSpectra,
+        vec![
+            ids_repeated(outcomes, spectra),
+            Arc::new(StringArray::from_iter_values(
+                rows().map(|r| r.reconstruction.as_str()),
+            )),
+            Arc::new(StringArray::from_iter_values(
+                rows().map(|r| r.spectrum.as_str()),
+            )),
+            floats(rows().map(|r| r.ell)),
+            floats(rows().map(|r| r.cl_in)),
+            floats(rows().map(|r| r.cl_rec)),
+            floats(rows().map(|r| r.rel_err)),
+            floats(rows().map(|r| r.rel_err_expected)),
+            Arc::new(Int64Array::from_iter_values(
+                rows().map(|r| r.n_classes as i64),
+            )),
+        ],
+    )
+}
+
+// ---------------------------------------------------------------------------------
+// Part files
+
+/// Folder of completed part directories inside a results folder.
+pub(crate) const PARTS_DIR: &str = ".parts";
+
+fn part_file(dir: &Path, table: Table) -> PathBuf {
+    dir.join(format!("{}.arrow", table.name()))
+}
+
+/// Writes one part atomically: a temporary folder renamed into `.parts/part-<id>`.
+pub(crate) fn write_part(
+    out: &Path,
+    first_id: u64,
+    tables: &[RecordBatch; 4],
+) -> Result<(), SweepError> {
+    let parts = out.join(PARTS_DIR);
+    let tmp = parts.join(format!("tmp-{first_id:012}"));
+    let done = parts.join(format!("part-{first_id:012}"));
+    fs::create_dir_all(&tmp).map_err(|e| SweepError::io(&tmp, e))?;
+    for (table, b) in Table::ALL.iter().zip(tables) {
+        let path = part_file(&tmp, *table);
+        let file = File::create(&path).map_err(|e| SweepError::io(&path, e))?;
+        let mut w = arrow_ipc::writer::FileWriter::try_new(BufWriter::new(file), &table.schema())
+            .map_err(|e| SweepError::format(&path, e))?;
+        w.write(b).map_err(|e| SweepError::format(&path, e))?;
+        w.finish().map_err(|e| SweepError::format(&path, e))?;
+    }
+    fs::rename(&tmp, &done).map_err(|e| SweepError::io(&done, e))
+}
+
+/// Completed parts of a results folder, each as its four tables. Removes the temporary
+/// folders an interrupted run left behind.
+pub(crate) fn read_parts(out: &Path) -> Result<Vec<[RecordBatch; 4]>, SweepError> {
+    let parts = out.join(PARTS_DIR);
+    if !parts.exists() {
+        return Ok(Vec::new());
+    }
+    let mut dirs = Vec::new();
+    for entry in fs::read_dir(&parts).map_err(|e| SweepError::io(&parts, e))? {
+        let path = entry.map_err(|e| SweepError::io(&parts, e))?.path();
+        let name = path.file_name().and_then(|n| n.to_str()).unwrap_or("");
+        if name.starts_with("tmp-") {
+            fs::remove_dir_all(&path).map_err(|e| SweepError::io(&path, e))?;
+        } else if name.starts_with("part-") {
+            dirs.push(path);
+        }
+    }
+    dirs.sort();
+    dirs.iter()
+        .map(|dir| {
+            let read = |table: Table| -> Result<RecordBatch, SweepError> {
+                let path = part_file(dir, table);
+                let file = File::open(&path).map_err(|e| SweepError::io(&path, e))?;
+                let reader = arrow_ipc::reader::FileReader::try_new_buffered(file, None)
+                    .map_err(|e| SweepError::format(&path, e))?;
+                let got: Result<Vec<RecordBatch>, _> = reader.collect();
+                let got = got.map_err(|e| SweepError::format(&path, e))?;
+                arrow_select::concat::concat_batches(&table.schema(), &got)
+                    .map_err(|e| SweepError::format(&path, e))
+            };
+            Ok([
+                read(Table::Points)?,
+                read(Table::Ell)?,
+                read(Table::Kernels)?,
+                read(Table::McSpectra)?,
+            ])
+        })
+        .collect()
+}
+
+pub(crate) fn remove_parts(out: &Path) -> Result<(), SweepError> {
+    let parts = out.join(PARTS_DIR);
+    if parts.exists() {
+        fs::remove_dir_all(&parts).map_err(|e| SweepError::io(&parts, e))?;
+    }
+    Ok(())
+}
+
+// ---------------------------------------------------------------------------------
+// Final tables
+
+/// Point ids of a points batch.
+pub(crate) fn point_ids(b: &RecordBatch) -> &UInt64Array {
+    b.column(0)
+        .as_any()
+        .downcast_ref::<UInt64Array>()
+        .expect("column 0 is point_id (UInt64)")
+}
+
+/// Rows of many batches of one table reordered by point id (stable within a point)
+/// and cut into row groups at the given point-id boundaries (`starts[k]` = first id of
+/// group k).
+fn regroup(
+    schema: &SchemaRef,
+    inputs: &[RecordBatch],
+    starts: &[u64],
+) -> Result<Vec<RecordBatch>, arrow_schema::ArrowError> {
+    // Runs of equal point ids, each a contiguous slice of one input batch.
+    let mut runs: Vec<(u64, usize, usize, usize)> = Vec::new();
+    for (bi, b) in inputs.iter().enumerate() {
+        let ids = point_ids(b).values();
+        let mut start = 0;
+        for i in 1..=ids.len() {
+            if i == ids.len() || ids[i] != ids[start] {
+                runs.push((ids[start], bi, start, i - start));
+                start = i;
+            }
+        }
+    }
+    runs.sort_by_key(|r| (r.0, r.1, r.2));
+    let mut groups = Vec::new();
+    let mut next = 0;
+    for (k, _) in starts.iter().enumerate() {
+        let end = starts.get(k + 1).copied().unwrap_or(u64::MAX);
+        let mut slices = Vec::new();
+        while next < runs.len() && runs[next].0 < end {
+            let (_, bi, s, n) = runs[next];
+            slices.push(inputs[bi].slice(s, n));
+            next += 1;
+        }
+        if !slices.is_empty() {
+            groups.push(arrow_select::concat::concat_batches(schema, &slices)?);
+        }
+    }
+    Ok(groups)
+}
+
+fn metadata(spec: &Spec, prov: &Provenance, table: Table) -> Vec<KeyValue> {
+    let mut kv = vec![
+        KeyValue::new(meta::SCHEMA_VERSION.to_owned(), SCHEMA_VERSION.to_owned()),
+        KeyValue::new(meta::VERSION.to_owned(), prov.version.clone()),
+    ];
+    if let Some(sha) = &prov.git_sha {
+        kv.push(KeyValue::new(meta::GIT_SHA.to_owned(), sha.clone()));
+    }
+    kv.push(KeyValue::new(meta::SPEC_HASH.to_owned(), spec.hash()));
+    kv.push(KeyValue::new(meta::SPEC.to_owned(), spec.normalized_json()));
+    kv.push(KeyValue::new(
+        meta::TABLE.to_owned(),
+        table.name().to_owned(),
+    ));
+    kv
+}
+
+fn writer_properties(table: Table, kv: Vec<KeyValue>) -> WriterProperties {
+    let mut b = WriterProperties::builder()
+        .set_compression(Compression::ZSTD(ZstdLevel::default()))
+        .set_max_row_group_row_count(None)
+        .set_max_row_group_bytes(None)
+        // Floats are nearly all distinct: dictionary attempts only cost time.
+        .set_dictionary_enabled(false)
+        .set_key_value_metadata(Some(kv));
+    for f in table.schema().fields() {
+        if matches!(
+            f.data_type(),
+            DataType::Utf8 | DataType::Int64 | DataType::Boolean
+        ) || (table == Table::Points && f.name() != col::ELAPSED_S)
+        {
+            b = b.set_column_dictionary_enabled(ColumnPath::from(f.name().as_str()), true);
+        }
+    }
+    b.build()
+}
+
+fn write_parquet(
+    path: &Path,
+    table: Table,
+    groups: &[RecordBatch],
+    props: WriterProperties,
+) -> Result<(), SweepError> {
+    let tmp = path.with_extension("parquet.tmp");
+    let file = File::create(&tmp).map_err(|e| SweepError::io(&tmp, e))?;
+    let mut w = ArrowWriter::try_new(
+        BufWriter::with_capacity(1 << 20, file),
+        table.schema(),
+        Some(props),
+    )
+    .map_err(|e| SweepError::format(&tmp, e))?;
+    for g in groups {
+        w.write(g).map_err(|e| SweepError::format(&tmp, e))?;
+        w.flush().map_err(|e| SweepError::format(&tmp, e))?;
+    }
+    w.close().map_err(|e| SweepError::format(&tmp, e))?;
+    fs::rename(&tmp, path).map_err(|e| SweepError::io(path, e))
+}
+
+/// Writes the four final tables of `out` from batches in any order and split. Returns
+/// the sorted point ids of the points table. Errors on duplicated point ids.
+pub(crate) fn write_tables(
+    out: &Path,
+    spec: &Spec,
+    prov: &Provenance,
+    inputs: &BTreeMap<Table, Vec<RecordBatch>>,
+) -> Result<Vec<u64>, SweepError> {
+    let mut ids: Vec<u64> = inputs[&Table::Points]
+        .iter()
+        .flat_map(|b| point_ids(b).values().iter().copied())
+        .collect();
+    ids.sort_unstable();
+    if let Some(&[id, _]) = ids.windows(2).find(|w| w[0] == w[1]) {
+        return Err(SweepError::Merge(format!(
+            "point {id} appears more than once"
+        )));
+    }
+    let starts: Vec<u64> = ids.chunks(spec.row_group_points).map(|c| c[0]).collect();
+    let starts = if starts.is_empty() { vec![0] } else { starts };
+    let results: Vec<Result<(), SweepError>> = {
+        use rayon::prelude::*;
+        Table::ALL
+            .par_iter()
+            .map(|&table| {
+                let path = out.join(table.file_name());
+                let schema = table.schema();
+                let groups = regroup(&schema, &inputs[&table], &starts)
+                    .map_err(|e| SweepError::format(&path, e))?;
+                let props = writer_properties(table, metadata(spec, prov, table));
+                write_parquet(&path, table, &groups, props)
+            })
+            .collect()
+    };
+    results.into_iter().collect::<Result<(), _>>()?;
+    Ok(ids)
+}
+
+/// A final table read back: its batches and key–value metadata.
+pub(crate) struct ReadTable {
+    pub batches: Vec<RecordBatch>,
+    pub metadata: BTreeMap<String, String>,
+}
+
+/// Reads a final Parquet table.
+pub(crate) fn read_table(path: &Path) -> Result<ReadTable, SweepError> {
+    let file = File::open(path).map_err(|e| SweepError::io(path, e))?;
+    let builder =
+        ParquetRecordBatchReaderBuilder::try_new(file).map_err(|e| SweepError::format(path, e))?;
+    let metadata = builder
+        .metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .map(|kv| {
+            kv.iter()
+                .filter(|k| k.key.starts_with("bbi."))
+                .map(|k| (k.key.clone(), k.value.clone().unwrap_or_default()))
+                .collect()
+        })
+        .unwrap_or_default();
+    let reader = builder
+        .with_batch_size(1 << 16)
+        .build()
+        .map_err(|e| SweepError::format(path, e))?;
+    let batches: Result<Vec<RecordBatch>, _> = reader.collect();
+    Ok(ReadTable {
+        batches: batches.map_err(|e| SweepError::format(path, e))?,
+        metadata,
+    })
+}
+
+/// The `status`/`error` of failed points in a points batch.
+pub(crate) fn failures(b: &RecordBatch) -> Vec<(u64, String)> {
+    let schema = b.schema();
+    let idx = |name: &str| schema.index_of(name).expect("points schema");
+    let status = b
+        .column(idx(col::STATUS))
+        .as_any()
+        .downcast_ref::<StringArray>();
+    let error = b
+        .column(idx(col::ERROR))
+        .as_any()
+        .downcast_ref::<StringArray>();
+    let (Some(status), Some(error)) = (status, error) else {
+        return Vec::new();
+    };
+    let ids = point_ids(b);
+    (0..b.num_rows())
+        .filter(|&i| status.value(i) == STATUS_FAILED)
+        .map(|i| {
+            let e = if error.is_null(i) { "" } else { error.value(i) };
+            (ids.value(i), e.to_owned())
+        })
+        .collect()
+}
+
+/// SHA-256 (hex) of a final table's decoded content without the `ignore` columns, and
+/// its number of rows: compares datasets "up to wall times" (`elapsed_s`).
+pub fn table_fingerprint(path: &Path, ignore: &[&str]) -> Result<(String, usize), SweepError> {
+    use sha2::{Digest, Sha256};
+    let read = read_table(path)?;
+    let schema = read.batches.first().map_or_else(
+        || Arc::new(arrow_schema::Schema::empty()),
+        RecordBatch::schema,
+    );
+    let all = arrow_select::concat::concat_batches(&schema, &read.batches)
+        .map_err(|e| SweepError::format(path, e))?;
+    let keep: Vec<usize> = (0..schema.fields().len())
+        .filter(|&i| !ignore.contains(&schema.field(i).name().as_str()))
+        .collect();
+    let projected = all
+        .project(&keep)
+        .map_err(|e| SweepError::format(path, e))?;
+    let mut bytes = Vec::new();
+    {
+        let mut w = arrow_ipc::writer::StreamWriter::try_new(&mut bytes, &projected.schema())
+            .map_err(|e| SweepError::format(path, e))?;
+        w.write(&projected)
+            .map_err(|e| SweepError::format(path, e))?;
+        w.finish().map_err(|e| SweepError::format(path, e))?;
+    }
+    let mut h = Sha256::new();
+    h.update(&bytes);
+    for (k, v) in &read.metadata {
+        h.update(k.as_bytes());
+        h.update(v.as_bytes());
+    }
+    Ok((crate::spec::hex(&h.finalize()), projected.num_rows()))
+}

@@ -1,0 +1,260 @@
+//! Spec parsing, validation errors and grid expansion.
+
+use bbi_sweep::{Grid, P, Shard, Spec, Value};
+
+const ISSUE_EXAMPLE: &str = r#"
+name = "study-1"
+seed = 42
+stages = ["analytic", "mc"]          # "mc" optional
+ell = { linspace = [20, 300, 15] }   # or an explicit list
+
+[fixed]
+nu0_ghz = 90
+n_horns = 16
+n_maps = 50
+
+[axes]
+bandwidth = [0.1, 0.2, 0.3]
+fwhm_deg = { linspace = [7, 20, 3] }
+n_subbands = [1, 2, 5]
+phase_law = ["constant", "linear"]
+bandpass = ["gaussian", "tophat"]
+
+[[zip]]                              # axes that vary together
+n_phases = [12, 15]
+n_samples_factor = [4, 6]
+"#;
+
+fn err(text: &str) -> String {
+    Spec::parse(text, "t.toml").unwrap_err().to_string()
+}
+
+#[test]
+fn issue_example_parses() {
+    let spec = Spec::parse(ISSUE_EXAMPLE, "t.toml").unwrap();
+    assert_eq!(spec.n_points(), 3 * 3 * 3 * 2 * 2 * 2);
+    assert_eq!(spec.ell.len(), 15);
+    assert_eq!(spec.ell[0], 20.0);
+    assert_eq!(spec.ell[14], 300.0);
+    assert!((spec.ell[1] - 40.0).abs() < 1e-12);
+    assert!(spec.runs_mc() && spec.runs_analytic());
+    assert_eq!(spec.fixed["nu0_ghz"], Value::Float(90.0));
+    assert_eq!(spec.fixed["n_maps"], Value::Int(50));
+    // Unset parameters get their defaults; swept ones are not in `fixed`.
+    assert_eq!(spec.fixed["t_cmb_k"], Value::Float(2.725));
+    assert!(!spec.fixed.contains_key("bandwidth"));
+    // Canonical dimension order follows the registry: bandwidth, bandpass, n_subbands, ...
+    let first: Vec<&str> = spec
+        .dims
+        .iter()
+        .map(|d| d.keys().next().unwrap().as_str())
+        .collect();
+    assert_eq!(
+        first,
+        [
+            "bandwidth",
+            "bandpass",
+            "n_subbands",
+            "fwhm_deg",
+            "phase_law",
+            "n_phases"
+        ]
+    );
+}
+
+#[test]
+fn grid_is_row_major_and_zip_varies_together() {
+    let spec = Spec::parse(ISSUE_EXAMPLE, "t.toml").unwrap();
+    let grid = Grid::new(&spec);
+    assert_eq!(grid.len(), 216);
+    let p0 = grid.point(0);
+    let p1 = grid.point(1);
+    assert_eq!(p0.i(P::NPhases), 12);
+    assert_eq!(p0.f(P::NSamplesFactor), 4.0);
+    assert_eq!(p1.i(P::NPhases), 15);
+    assert_eq!(p1.f(P::NSamplesFactor), 6.0);
+    assert_eq!(p1.s(P::PhaseLaw), "constant");
+    assert_eq!(grid.point(2).s(P::PhaseLaw), "linear");
+    assert_eq!(grid.point(215).f(P::Bandwidth), 0.3);
+    assert_eq!(grid.point(215).s(P::Bandpass), "tophat");
+    assert_eq!(grid.point(215).f(P::FwhmDeg), 20.0);
+    assert_eq!(grid.point(0).f(P::FwhmDeg), 7.0);
+    // Every combination exactly once.
+    let mut seen = std::collections::HashSet::new();
+    for id in 0..grid.len() {
+        let p = grid.point(id);
+        assert!(seen.insert(format!("{:?}", p.values)));
+    }
+    // Seeds differ between points and do not depend on the point id.
+    assert_ne!(grid.point(0).seed, grid.point(1).seed);
+    let reordered =
+        ISSUE_EXAMPLE.replace("bandwidth = [0.1, 0.2, 0.3]", "bandwidth = [0.3, 0.2, 0.1]");
+    let g2 = Grid::new(&Spec::parse(&reordered, "t.toml").unwrap());
+    assert_eq!(g2.point(215).f(P::Bandwidth), 0.1);
+    let same = (0..216)
+        .find(|&i| grid.point(i).values == g2.point(0).values)
+        .unwrap();
+    assert_eq!(grid.point(same).seed, g2.point(0).seed);
+}
+
+#[test]
+fn sizes_of_ranges_and_defaults() {
+    let spec = Spec::parse(
+        r#"
+name = "s"
+ell = { logspace = [10, 1000, 3] }
+[axes]
+n_subbands = { linspace = [1, 8, 8] }
+fwhm_deg = { logspace = [5, 20, 3] }
+"#,
+        "t.toml",
+    )
+    .unwrap();
+    assert_eq!(spec.n_points(), 24);
+    assert!((spec.ell[1] - 100.0).abs() < 1e-9);
+    assert_eq!(spec.stages, ["analytic"]);
+    assert_eq!(spec.seed, 0);
+    let g = Grid::new(&spec);
+    assert_eq!(g.point(23).i(P::NSubbands), 8);
+    assert!((g.point(1).f(P::FwhmDeg) - 10.0).abs() < 1e-12);
+    // No axes at all: one point.
+    let one = Spec::parse("name = \"x\"\nell = [100]\n", "t.toml").unwrap();
+    assert_eq!(one.n_points(), 1);
+}
+
+#[test]
+fn shards_partition_the_grid() {
+    let spec = Spec::parse(ISSUE_EXAMPLE, "t.toml").unwrap();
+    let grid = Grid::new(&spec);
+    let mut all: Vec<u64> = (0..5)
+        .flat_map(|i| grid.ids(Some(Shard { index: i, count: 5 })))
+        .collect();
+    all.sort_unstable();
+    assert_eq!(all, grid.ids(None));
+    assert_eq!(
+        "2/5".parse::<Shard>().unwrap(),
+        Shard { index: 2, count: 5 }
+    );
+    assert!("5/5".parse::<Shard>().is_err());
+    assert!("1/0".parse::<Shard>().is_err());
+    assert!("x".parse::<Shard>().is_err());
+}
+
+#[test]
+fn hash_is_stable_and_sensitive() {
+    let a = Spec::parse(ISSUE_EXAMPLE, "a.toml").unwrap();
+    let b = Spec::parse(
+        &ISSUE_EXAMPLE.replace("# or an explicit list", ""),
+        "b.toml",
+    )
+    .unwrap();
+    assert_eq!(a.hash(), b.hash(), "comments and file names do not matter");
+    let c = Spec::parse(&ISSUE_EXAMPLE.replace("seed = 42", "seed = 43"), "a.toml").unwrap();
+    assert_ne!(a.hash(), c.hash());
+    let back = Spec::from_normalized_json(&a.normalized_json()).unwrap();
+    assert_eq!(back.hash(), a.hash());
+    assert_eq!(back.fixed["nu0_ghz"], Value::Float(90.0));
+}
+
+#[test]
+fn out_of_range_names_file_line_key_value_and_range() {
+    let text = ISSUE_EXAMPLE.replace("bandwidth = [0.1, 0.2, 0.3]", "bandwidth = [0.1, 2.5, 0.3]");
+    let e = err(&text);
+    assert!(e.contains("t.toml:13:19:"), "{e}");
+    assert!(e.contains("axes.bandwidth = 2.5"), "{e}");
+    assert!(e.contains("allowed: (0, 2)"), "{e}");
+}
+
+#[test]
+fn unknown_key_and_wrong_type() {
+    let e = err(&ISSUE_EXAMPLE.replace("bandwidth = [", "bandwith = ["));
+    assert!(
+        e.contains("t.toml:13:1: axes.bandwith = [0.1, 0.2, 0.3]: unknown parameter"),
+        "{e}"
+    );
+    assert!(e.contains("did you mean bandwidth?"), "{e}");
+    let e = err(&ISSUE_EXAMPLE.replace("n_horns = 16", "n_horns = \"16\""));
+    assert!(
+        e.contains("t.toml:9:11: fixed.n_horns = \"16\": expected an integer, got string"),
+        "{e}"
+    );
+    let e = err(&ISSUE_EXAMPLE.replace("n_horns = 16", "n_horns = 15"));
+    assert!(e.contains("perfect squares in [4, 1024]"), "{e}");
+    let e = err(&ISSUE_EXAMPLE.replace("\"tophat\"]", "\"boxcar\"]"));
+    assert!(
+        e.contains("axes.bandpass = \"boxcar\": unknown value; allowed: one of gaussian, tophat"),
+        "{e}"
+    );
+    let e = err(&ISSUE_EXAMPLE.replace("seed = 42", "seed = 42\ncolour = 1"));
+    assert!(e.contains("t.toml:4:1: colour"), "{e}");
+    assert!(e.contains("unknown key"), "{e}");
+    let e = err(&ISSUE_EXAMPLE.replace("n_subbands = [1, 2, 5]", "n_subbands = [1, 2.5]"));
+    assert!(
+        e.contains("axes.n_subbands = 2.5: expected an integer, got float"),
+        "{e}"
+    );
+}
+
+#[test]
+fn structural_errors() {
+    let e =
+        err(&ISSUE_EXAMPLE.replace("n_samples_factor = [4, 6]", "n_samples_factor = [4, 6, 8]"));
+    assert!(e.contains("zip[0].n_samples_factor"), "{e}");
+    assert!(e.contains("has 3 values but n_phases has 2"), "{e}");
+    let e = err(&ISSUE_EXAMPLE.replace("n_maps = 50", "n_maps = 50\nbandwidth = 0.2"));
+    assert!(e.contains("already set by"), "{e}");
+    let e = err(&ISSUE_EXAMPLE.replace("n_maps = 50", "n_maps = [50]"));
+    assert!(e.contains("fixed values are scalars"), "{e}");
+    let e = err(&ISSUE_EXAMPLE.replace("[20, 300, 15]", "[20, 300]"));
+    assert!(e.contains("linspace takes [start, stop, n]"), "{e}");
+    let e = err(&ISSUE_EXAMPLE.replace("{ linspace = [7, 20, 3] }", "{ linspace = [7, 20, 3.5] }"));
+    assert!(e.contains("axes.fwhm_deg"), "{e}");
+    let e = err(&ISSUE_EXAMPLE.replace("[1, 2, 5]", "{ linspace = [1, 2, 3] }"));
+    assert!(e.contains("not an integer"), "{e}");
+    let e = err(&ISSUE_EXAMPLE.replace("\"mc\"]", "\"mcmc\"]"));
+    assert!(e.contains("unknown stage"), "{e}");
+    let e = err("name = \"x\"\nell = [100]\n[mc]\nwhere = { bandwidth = 0.2 }\n");
+    assert!(e.contains("\"mc\" is not in stages"), "{e}");
+    let e = err(&format!(
+        "{ISSUE_EXAMPLE}\n[mc]\nwhere = {{ bandwidth = [0.25] }}\n"
+    ));
+    assert!(
+        e.contains("mc.where.bandwidth = [0.25]: matches no point"),
+        "{e}"
+    );
+    let e = err("name = \"x\"\nell = [100\n");
+    assert!(e.contains("t.toml:2:"), "{e}");
+    assert!(e.contains("invalid TOML"), "{e}");
+    let e = err("ell = [100]\n");
+    assert!(e.contains("name: missing"), "{e}");
+    // All problems are reported, not just the first.
+    let two = ISSUE_EXAMPLE
+        .replace("n_horns = 16", "n_horns = 15")
+        .replace("[0.1, 0.2, 0.3]", "[0.1, 0.2, -1]");
+    assert_eq!(Spec::parse(&two, "t.toml").unwrap_err().0.len(), 2);
+}
+
+#[test]
+fn mc_subsets_are_any_of_several_filters() {
+    let text = r#"
+name = "s"
+stages = ["analytic", "mc"]
+ell = [100]
+[axes]
+phase_law = ["constant", "linear"]
+n_subbands = [1, 3, 5]
+[[mc]]
+where = { phase_law = "constant", n_subbands = 1 }
+[[mc]]
+where = { phase_law = ["linear"], n_subbands = [1, 5] }
+"#;
+    let spec = Spec::parse(text, "t.toml").unwrap();
+    assert_eq!(spec.mc_where.len(), 2);
+    let e = bbi_sweep::estimate(&spec, None);
+    assert_eq!((e.n_points, e.n_mc_points), (6, 3));
+    let e = err(&text.replace("n_subbands = [1, 5] }", "n_subbands = [2] }"));
+    assert!(
+        e.contains("t.toml:11:48: mc[1].where.n_subbands = [2]: matches no point"),
+        "{e}"
+    );
+}

@@ -1,0 +1,353 @@
+//! The runner and the results store on the smoke sweep: determinism across thread
+//! counts, interruption and resume, shards and merge, failures, schema documentation.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+use bbi_sweep::schema::{Table, col};
+use bbi_sweep::{
+    Observer, Provenance, RunOptions, RunSummary, Shard, Spec, SweepError, merge, run_sweep,
+    table_fingerprint, validate_points,
+};
+
+fn smoke() -> Spec {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../sweeps/smoke.toml");
+    Spec::load(&path).unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("bbi-sweep-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn prov() -> Provenance {
+    Provenance {
+        version: "test".into(),
+        git_sha: Some("0123abcd".into()),
+    }
+}
+
+fn opts<'a>(out: &Path, resume: bool, shard: Option<Shard>) -> RunOptions<'a> {
+    RunOptions {
+        out_dir: out.to_owned(),
+        resume,
+        shard,
+        provenance: prov(),
+        cancel: None,
+        observer: None,
+    }
+}
+
+fn run_with(threads: usize, spec: &Spec, o: &RunOptions<'_>) -> Result<RunSummary, SweepError> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(|| run_sweep(spec, o))
+}
+
+fn bytes(dir: &Path, t: Table) -> Vec<u8> {
+    std::fs::read(dir.join(t.file_name())).unwrap()
+}
+
+/// Same dataset: ell, kernels and mc_spectra byte for byte, points up to `elapsed_s`.
+fn assert_same(a: &Path, b: &Path) {
+    for t in [Table::Ell, Table::Kernels, Table::McSpectra] {
+        assert!(bytes(a, t) == bytes(b, t), "{} differs", t.file_name());
+    }
+    let fa = table_fingerprint(&a.join("points.parquet"), &[col::ELAPSED_S]).unwrap();
+    let fb = table_fingerprint(&b.join("points.parquet"), &[col::ELAPSED_S]).unwrap();
+    assert_eq!(fa, fb, "points.parquet differs beyond elapsed_s");
+}
+
+#[test]
+fn smoke_sweep_is_identical_on_1_and_2_threads() {
+    let spec = smoke();
+    let (a, b) = (tmp("t1"), tmp("t2"));
+    let sa = run_with(1, &spec, &opts(&a, false, None)).unwrap();
+    let sb = run_with(2, &spec, &opts(&b, false, None)).unwrap();
+    assert_eq!(sa.n_points, 32);
+    assert_eq!(sa.n_run, 32);
+    assert!(sa.failures.is_empty() && !sa.interrupted, "{sa:?}");
+    assert_eq!(sb.n_run, 32);
+    assert_same(&a, &b);
+    // Row counts: 8 ℓ per point, kernels on 4 points × 2 ℓ0 × 11 × 3, MC on 2 points.
+    let rows = |t: Table| table_fingerprint(&a.join(t.file_name()), &[]).unwrap().1;
+    assert_eq!(rows(Table::Points), 32);
+    assert_eq!(rows(Table::Ell), 32 * 8);
+    assert_eq!(rows(Table::Kernels), 4 * 2 * 11 * 3);
+    assert!(rows(Table::McSpectra) > 0);
+    assert!(!a.join(".parts").exists());
+    // Running again without --resume is refused; with it there is nothing to do.
+    let again = run_with(1, &spec, &opts(&a, false, None)).unwrap_err();
+    assert!(
+        again.is_bad_input() && again.to_string().contains("--resume"),
+        "{again}"
+    );
+    let resumed = run_with(1, &spec, &opts(&a, true, None)).unwrap();
+    assert_eq!((resumed.n_run, resumed.n_resumed), (0, 32));
+    assert_same(&a, &b);
+}
+
+struct StopAfter<'a> {
+    n: usize,
+    seen: AtomicUsize,
+    flag: &'a AtomicBool,
+}
+
+impl Observer for StopAfter<'_> {
+    fn point_done(&self, _id: u64, _ok: bool) {
+        if self.seen.fetch_add(1, Ordering::SeqCst) + 1 >= self.n {
+            self.flag.store(true, Ordering::SeqCst);
+        }
+    }
+}
+
+#[test]
+fn interrupted_run_resumes_to_the_same_dataset() {
+    let spec = smoke();
+    let (reference, out) = (tmp("ref"), tmp("resume"));
+    run_with(2, &spec, &opts(&reference, false, None)).unwrap();
+    let flag = AtomicBool::new(false);
+    let stop = StopAfter {
+        n: 13,
+        seen: AtomicUsize::new(0),
+        flag: &flag,
+    };
+    let mut o = opts(&out, false, None);
+    o.cancel = Some(&flag);
+    o.observer = Some(&stop);
+    let first = run_with(1, &spec, &o).unwrap();
+    assert!(first.interrupted);
+    assert_eq!(first.n_run, 13);
+    // Completed batches are on disk, no final table was written.
+    assert!(out.join(".parts").is_dir());
+    assert!(!out.join("points.parquet").exists());
+    // A half-written part (as a kill would leave) is ignored and cleaned.
+    std::fs::create_dir_all(out.join(".parts/tmp-000000000099")).unwrap();
+    std::fs::write(out.join(".parts/tmp-000000000099/points.arrow"), b"garbage").unwrap();
+    let second = run_with(2, &spec, &opts(&out, true, None)).unwrap();
+    assert!(!second.interrupted);
+    assert_eq!((second.n_resumed, second.n_run), (13, 19));
+    assert!(!out.join(".parts").exists());
+    assert_same(&reference, &out);
+}
+
+#[test]
+fn resume_refuses_a_changed_spec() {
+    let spec = smoke();
+    let out = tmp("changed");
+    let flag = AtomicBool::new(false);
+    let stop = StopAfter {
+        n: 3,
+        seen: AtomicUsize::new(0),
+        flag: &flag,
+    };
+    let mut o = opts(&out, false, None);
+    o.cancel = Some(&flag);
+    o.observer = Some(&stop);
+    assert!(run_with(1, &spec, &o).unwrap().interrupted);
+    let mut changed = spec.clone();
+    changed.seed += 1;
+    let err = run_with(1, &changed, &opts(&out, true, None)).unwrap_err();
+    assert!(err.is_bad_input());
+    assert!(err.to_string().contains("spec changed"), "{err}");
+    let err = run_with(
+        1,
+        &spec,
+        &opts(&out, true, Some(Shard { index: 0, count: 2 })),
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("shard"), "{err}");
+}
+
+#[test]
+fn shards_merge_to_the_single_run() {
+    let spec = smoke();
+    let single = tmp("single");
+    run_with(2, &spec, &opts(&single, false, None)).unwrap();
+    let shards: Vec<PathBuf> = (0..3)
+        .map(|i| {
+            let d = tmp(&format!("shard{i}"));
+            let s = Shard { index: i, count: 3 };
+            let r = run_with(1, &spec, &opts(&d, false, Some(s))).unwrap();
+            assert_eq!(r.n_points, if i < 2 { 11 } else { 10 });
+            d
+        })
+        .collect();
+    let merged = tmp("merged");
+    let m = merge(&shards, &merged).unwrap();
+    assert_eq!(m.n_points, 32);
+    assert_same(&single, &merged);
+    // Missing shard: refused, naming the missing ids and their shard.
+    let err = merge(&shards[..2], &tmp("m2")).unwrap_err();
+    assert!(err.is_bad_input());
+    let msg = err.to_string();
+    assert!(
+        msg.contains("10 of 32 points are missing (from shard 2 of 3)"),
+        "{msg}"
+    );
+    assert!(msg.contains("ids 2, 5, 8"), "{msg}");
+    // Duplicated points: refused.
+    let dup = vec![
+        shards[0].clone(),
+        shards[0].clone(),
+        shards[1].clone(),
+        shards[2].clone(),
+    ];
+    let msg = merge(&dup, &tmp("m3")).unwrap_err().to_string();
+    assert!(msg.contains("appear twice"), "{msg}");
+    // Another spec: refused.
+    let mut other = spec.clone();
+    other.seed = 99;
+    let o = tmp("other");
+    run_with(
+        1,
+        &other,
+        &opts(&o, false, Some(Shard { index: 2, count: 3 })),
+    )
+    .unwrap();
+    let mixed = vec![shards[0].clone(), shards[1].clone(), o];
+    let msg = merge(&mixed, &tmp("m4")).unwrap_err().to_string();
+    assert!(msg.contains("different sweeps"), "{msg}");
+}
+
+#[test]
+fn failed_points_are_recorded_and_the_rest_go_on() {
+    // N_φ = 2 leaves only 0 and π phase differences: the sine columns vanish and the
+    // design matrix is singular; N_φ = 6 works.
+    let spec = Spec::parse(
+        r#"
+name = "fail"
+stages = ["analytic", "mc"]
+ell = [100, 200]
+[fixed]
+n_horns = 4
+n_maps = 2
+n_freq = 8
+[axes]
+n_phases = [2, 6]
+"#,
+        "fail.toml",
+    )
+    .unwrap();
+    let out = tmp("fail");
+    let s = run_with(2, &spec, &opts(&out, false, None)).unwrap();
+    assert_eq!(s.failures.len(), 1);
+    assert_eq!(s.failures[0].0, 0);
+    assert!(
+        s.failures[0].1.starts_with("mc: singular design matrix"),
+        "{:?}",
+        s.failures
+    );
+    // The analytic rows of the failed point are kept, the other point is complete.
+    assert_eq!(
+        table_fingerprint(&out.join("ell.parquet"), &[]).unwrap().1,
+        4
+    );
+    let report = bbi_sweep::failure_report(&s.failures, 10);
+    assert!(report.starts_with("1 point(s) failed:"), "{report}");
+}
+
+#[test]
+fn physics_errors_are_reported_against_the_spec_before_any_work() {
+    let spec = Spec::parse(
+        "name = \"x\"\nstages = [\"mc\"]\n[fixed]\nn_horns = 16\nphase_scheme = \"affine\"\n[axes]\nn_phases = [12, 4]\n",
+        "bad.toml",
+    )
+    .unwrap();
+    let err = validate_points(&spec, None).unwrap_err().to_string();
+    assert!(
+        err.starts_with("bad.toml:7:12: axes.n_phases = [12, 4]: point 1"),
+        "{err}"
+    );
+    assert!(err.contains("N_φ ≥ 2n − 1 = 7"), "{err}");
+    let out = tmp("never");
+    assert!(
+        run_with(1, &spec, &opts(&out, false, None))
+            .unwrap_err()
+            .is_bad_input()
+    );
+    assert!(!out.exists(), "nothing is written for an invalid spec");
+}
+
+/// Parses `docs/schema.md`: per `## <table>.parquet` section, the (column, type, null)
+/// triples of its markdown table.
+fn documented() -> BTreeMap<String, Vec<(String, String, bool)>> {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/schema.md");
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut out: BTreeMap<String, Vec<(String, String, bool)>> = BTreeMap::new();
+    let mut current = None;
+    for line in text.lines() {
+        if let Some(h) = line.strip_prefix("## ") {
+            current = h.trim().strip_suffix(".parquet").map(str::to_owned);
+        } else if let (Some(t), Some(rest)) = (&current, line.strip_prefix("| `")) {
+            let cells: Vec<&str> = rest.split(" | ").collect();
+            let name = cells[0].trim_end_matches('`').to_owned();
+            out.entry(t.clone()).or_default().push((
+                name,
+                cells[1].trim().to_owned(),
+                cells[2].trim() == "yes",
+            ));
+        }
+    }
+    out
+}
+
+fn type_name(t: &arrow_schema::DataType) -> &'static str {
+    use arrow_schema::DataType as D;
+    match t {
+        D::UInt64 => "uint64",
+        D::Int64 => "int64",
+        D::Float64 => "float64",
+        D::Utf8 => "utf8",
+        D::Boolean => "bool",
+        _ => "unknown",
+    }
+}
+
+#[test]
+fn docs_schema_md_agrees_with_the_written_tables() {
+    let doc = documented();
+    assert_eq!(doc.len(), 4, "{:?}", doc.keys());
+    let out = tmp("schema");
+    run_with(2, &smoke(), &opts(&out, false, None)).unwrap();
+    for t in Table::ALL {
+        let file = std::fs::File::open(out.join(t.file_name())).unwrap();
+        let reader =
+            parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file).unwrap();
+        let written = reader.schema();
+        assert_eq!(written.fields(), t.schema().fields(), "{}", t.name());
+        let got: Vec<(String, String, bool)> = written
+            .fields()
+            .iter()
+            .map(|f| {
+                (
+                    f.name().clone(),
+                    type_name(f.data_type()).to_owned(),
+                    f.is_nullable(),
+                )
+            })
+            .collect();
+        assert_eq!(
+            doc[t.name()],
+            got,
+            "docs/schema.md section {}.parquet",
+            t.name()
+        );
+        let kv = reader
+            .metadata()
+            .file_metadata()
+            .key_value_metadata()
+            .unwrap();
+        let get = |k: &str| kv.iter().find(|x| x.key == k).and_then(|x| x.value.clone());
+        assert_eq!(get("bbi.schema_version").as_deref(), Some("1"));
+        assert_eq!(get("bbi.git_sha").as_deref(), Some("0123abcd"));
+        assert_eq!(get("bbi.spec_hash"), Some(smoke().hash()));
+        assert_eq!(get("bbi.table").as_deref(), Some(t.name()));
+        let spec = Spec::from_normalized_json(&get("bbi.spec").unwrap()).unwrap();
+        assert_eq!(spec.hash(), smoke().hash());
+    }
+}

@@ -1,0 +1,546 @@
+//! `bbi slurm`: run a sweep as a Slurm job array, then merge the shards and report.
+//!
+//! bbi does no scheduling of its own: it writes two sbatch scripts (pure functions in
+//! `script`), and with `--submit` hands them to `sbatch`. Re-running the command after
+//! some array tasks failed submits only the shards whose folders are not complete.
+
+mod script;
+mod shards;
+
+use std::fmt::Write as _;
+use std::fs;
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode, Output};
+
+use anyhow::{Context, Result, bail};
+
+use self::script::{Plan, Resources};
+use self::shards::{Submission, SubmissionLog};
+use super::usage;
+
+/// `bbi slurm --help` after the options (the one-line summary is the doc of the
+/// subcommand in `cli/mod.rs`, which replaces a long_about set here).
+const LONG_HELP: &str = "\
+Task i of the array runs `bbi sweep SPEC --shard i/N --out <results>/shards/i --resume`;
+a second job, which starts only when every task succeeded (afterok), merges the shards
+into <results> and renders the report into <results>/report. Scripts and job logs go to
+<results>/slurm/. Paths to bbi and SPEC are absolute, so jobs run from any directory.
+
+Without --submit this is a dry run: the scripts are written and printed. With it, they
+are passed to `sbatch --parsable` and the job ids are printed. Running the same command
+again after some tasks failed (time limit, node failure, scancel) submits only the
+shards whose folders do not hold complete tables; each resumes where it stopped.
+Random seeds come from the spec and each point's parameters, never from Slurm job ids,
+so the merged dataset equals a single-machine `bbi sweep` of the same spec.
+
+Examples:
+  bbi slurm sweeps/default.toml --shards 64 --time 02:00:00 --cpus-per-task 8
+  bbi slurm sweeps/default.toml --shards 64 --time 02:00:00 --cpus-per-task 8 --submit
+  squeue -j <array job>,<merge job>     # follow progress
+  bbi slurm sweeps/default.toml --shards 64 --time 02:00:00 --cpus-per-task 8 --submit
+                                        # again, after failures: reruns missing shards only";
+
+/// Arguments of `bbi slurm`.
+#[derive(Debug, clap::Args)]
+#[command(after_long_help = LONG_HELP)]
+pub struct Args {
+    /// Sweep specification (TOML), e.g. sweeps/default.toml.
+    spec: PathBuf,
+
+    /// Number of shards N: array tasks 0..N-1, task i runs `--shard i/N`.
+    #[arg(long, value_name = "N")]
+    shards: u64,
+
+    /// Slurm partition (queue) of both jobs [default: the cluster's default].
+    #[arg(long, value_name = "P")]
+    partition: Option<String>,
+
+    /// Wall-time limit of each job, HH:MM:SS or D-HH:MM:SS [default: the partition's].
+    #[arg(long, value_name = "HH:MM:SS")]
+    time: Option<String>,
+
+    /// CPUs of each job; also the sweep's --threads.
+    #[arg(long, value_name = "C", default_value_t = 1)]
+    cpus_per_task: u64,
+
+    /// Memory of each job, a number with an optional K, M, G or T suffix (Slurm's --mem;
+    /// no suffix means megabytes) [default: the partition's].
+    #[arg(long, value_name = "M")]
+    mem: Option<String>,
+
+    /// At most K array tasks run at once (`--array=...%K`) [default: no limit].
+    #[arg(long, value_name = "K")]
+    array_parallelism: Option<u64>,
+
+    /// Results folder [default: results/<spec name>].
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+
+    /// Submit the scripts with sbatch instead of only writing and printing them.
+    #[arg(long)]
+    submit: bool,
+}
+
+pub fn run(args: &Args) -> Result<ExitCode> {
+    let shards = positive("--shards", args.shards)?;
+    let resources = Resources {
+        partition: args
+            .partition
+            .as_deref()
+            .map(|p| checked_partition(p).map_err(|e| usage("--partition", e)))
+            .transpose()?,
+        time: args
+            .time
+            .as_deref()
+            .map(|t| checked_time(t).map_err(|e| usage("--time", e)))
+            .transpose()?,
+        cpus_per_task: positive("--cpus-per-task", args.cpus_per_task)?,
+        mem: args
+            .mem
+            .as_deref()
+            .map(|m| checked_mem(m).map_err(|e| usage("--mem", e)))
+            .transpose()?,
+    };
+    let array_parallelism = args
+        .array_parallelism
+        .map(|k| positive("--array-parallelism", k))
+        .transpose()?;
+
+    let spec_path = fs::canonicalize(&args.spec)
+        .map_err(|e| usage("SPEC", format!("{}: {e}", args.spec.display())))?;
+    let spec = shards::load_spec(&spec_path)?;
+    let n_points = spec.n_points();
+    if u64::from(shards) > n_points {
+        return Err(usage(
+            "--shards",
+            format!(
+                "{shards} shards for the {n_points} points of {}: some shards would be empty",
+                spec_path.display()
+            ),
+        ));
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| Path::new("results").join(&spec.name));
+    let results = std::path::absolute(&out)
+        .with_context(|| format!("resolving results folder {}", out.display()))?;
+    checked_directive_path(&results).map_err(|e| usage("--out", e))?;
+    let bbi = std::env::current_exe().context("locating the bbi executable")?;
+
+    let mut plan = Plan {
+        bbi,
+        spec: spec_path,
+        name: spec.name.clone(),
+        results,
+        shards,
+        indices: Vec::new(),
+        resources,
+        array_parallelism,
+    };
+    let mut report = String::new();
+    // Before looking at the shards: tasks of an earlier submission may still write them.
+    let log = if args.submit {
+        let log = SubmissionLog::load(&plan.slurm_dir())?;
+        shards::settle_previous(&log, &mut report)?;
+        Some(log)
+    } else {
+        None
+    };
+    let complete = shards::complete_shards(&plan, &spec)?;
+    plan.indices = (0..shards).filter(|i| !complete.contains(i)).collect();
+    report += &shard_summary(&plan, complete.len());
+
+    fs::create_dir_all(plan.slurm_dir())
+        .with_context(|| format!("creating {}", plan.slurm_dir().display()))?;
+    let mut written = Vec::new();
+    if plan.indices.is_empty() {
+        // An array script of an earlier submission would now mislead.
+        remove_if_present(&plan.array_script_path())?;
+    } else {
+        written.push((plan.array_script_path(), script::array_script(&plan)));
+    }
+    written.push((plan.merge_script_path(), script::merge_script(&plan)));
+    for (path, text) in &written {
+        fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
+    }
+
+    if let Some(log) = log {
+        submit(&plan, log, &mut report)?;
+    } else {
+        for (path, text) in &written {
+            let _ = writeln!(report, "\n==> {} <==\n{text}", path.display());
+        }
+        let _ = write!(
+            report,
+            "Dry run: nothing submitted. Submit with --submit, or by hand:\n{}",
+            if plan.indices.is_empty() {
+                format!(
+                    "sbatch {}\n",
+                    script::sh_quote(&plan.merge_script_path().to_string_lossy())
+                )
+            } else {
+                script::submit_commands(&plan)
+            }
+        );
+    }
+    std::io::stdout()
+        .write_all(report.as_bytes())
+        .context("writing to stdout")?;
+    Ok(ExitCode::SUCCESS)
+}
+
+fn remove_if_present(path: &Path) -> Result<()> {
+    match fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(anyhow::Error::new(e).context(format!("removing {}", path.display())))
+        }
+        _ => Ok(()),
+    }
+}
+
+fn shard_summary(plan: &Plan, n_complete: usize) -> String {
+    if plan.indices.is_empty() {
+        format!(
+            "All {} shards in {} are complete: only the merge and report job is needed.\n",
+            plan.shards,
+            plan.shards_dir().display()
+        )
+    } else if n_complete == 0 {
+        format!(
+            "Sweep \"{}\": {} shards, array {}.\n",
+            plan.name,
+            plan.shards,
+            script::array_spec(&plan.indices, plan.array_parallelism)
+        )
+    } else {
+        format!(
+            "Sweep \"{}\": {n_complete} of {} shards complete; the array reruns shards {}.\n",
+            plan.name,
+            plan.shards,
+            script::array_spec(&plan.indices, None)
+        )
+    }
+}
+
+/// Submits the array (if any shard is missing) and the dependent merge job, and records
+/// both in the results folder so that a re-submission can check they are finished.
+fn submit(plan: &Plan, mut log: SubmissionLog, report: &mut String) -> Result<()> {
+    check_array_size(plan)?;
+    let array_job = if plan.indices.is_empty() {
+        None
+    } else {
+        Some(sbatch(&[], &plan.array_script_path())?)
+    };
+    let dependency = array_job
+        .as_ref()
+        .map(|id| format!("--dependency=afterok:{id}"));
+    let merge_job = match sbatch(dependency.as_slice(), &plan.merge_script_path()) {
+        Ok(id) => id,
+        Err(err) => {
+            // A lone array would run with nothing to merge it: take it back.
+            if let Some(id) = &array_job {
+                let _ = run_slurm("scancel", &[id]);
+            }
+            return Err(err.context("submitting the merge job (the array job was cancelled)"));
+        }
+    };
+    log.submissions.push(Submission {
+        array_job: array_job.clone(),
+        indices: plan.indices.clone(),
+        merge_job: merge_job.clone(),
+    });
+    log.save(&plan.slurm_dir())?;
+
+    let jobs = if let Some(id) = &array_job {
+        let _ = writeln!(
+            report,
+            "array job {id}: shards {} of {}",
+            script::array_spec(&plan.indices, plan.array_parallelism),
+            plan.shards
+        );
+        let _ = writeln!(
+            report,
+            "merge job {merge_job}: runs when array job {id} succeeded"
+        );
+        format!("{id},{merge_job}")
+    } else {
+        let _ = writeln!(report, "merge job {merge_job}");
+        merge_job.clone()
+    };
+    let _ = writeln!(report, "follow progress: squeue -j {jobs}");
+    let _ = writeln!(
+        report,
+        "afterwards: sacct -j {jobs} (needs Slurm accounting); logs in {}",
+        plan.slurm_dir().display()
+    );
+    let _ = writeln!(
+        report,
+        "results: {}, report: {}",
+        plan.results.display(),
+        plan.report_dir().display()
+    );
+    Ok(())
+}
+
+/// Array task ids must be below the cluster's `MaxArraySize` (1001 by default); sbatch
+/// would only say "Invalid job array specification".
+fn check_array_size(plan: &Plan) -> Result<()> {
+    let Some(&highest) = plan.indices.last() else {
+        return Ok(());
+    };
+    let output = run_slurm("scontrol", &["show", "config"])?;
+    let config = String::from_utf8_lossy(&output.stdout);
+    match max_array_size(&config) {
+        Some(max) if highest >= max => Err(usage(
+            "--shards",
+            format!(
+                "{} shards need array task ids up to {highest}, but this cluster's \
+                 MaxArraySize is {max}: use at most {max} shards (each can hold more points)",
+                plan.shards
+            ),
+        )),
+        _ => Ok(()),
+    }
+}
+
+/// `MaxArraySize` from `scontrol show config` output.
+fn max_array_size(config: &str) -> Option<u32> {
+    config.lines().find_map(|line| {
+        let (key, value) = line.split_once('=')?;
+        (key.trim() == "MaxArraySize").then(|| value.trim().parse().ok())?
+    })
+}
+
+/// Runs a Slurm client command; a missing command says where `--submit` works.
+fn run_slurm<S: AsRef<std::ffi::OsStr>>(program: &str, args: &[S]) -> Result<Output> {
+    Command::new(program).args(args).output().map_err(|e| {
+        if e.kind() == std::io::ErrorKind::NotFound {
+            anyhow::anyhow!(
+                "{program} not found on PATH: run `bbi slurm --submit` where Slurm is \
+                 installed (a login node), or drop --submit to only write the scripts"
+            )
+        } else {
+            anyhow::Error::new(e).context(format!("running {program}"))
+        }
+    })
+}
+
+/// Runs `sbatch --parsable [extra] script` and returns the job id.
+fn sbatch(extra: &[String], script: &Path) -> Result<String> {
+    let mut args: Vec<&std::ffi::OsStr> = vec!["--parsable".as_ref()];
+    args.extend(extra.iter().map(std::ffi::OsStr::new));
+    args.push(script.as_os_str());
+    let output = run_slurm("sbatch", &args)?;
+    if !output.status.success() {
+        bail!(
+            "sbatch {} failed ({}): {}",
+            script.display(),
+            output.status,
+            String::from_utf8_lossy(&output.stderr).trim()
+        );
+    }
+    // --parsable prints "jobid" or "jobid;cluster".
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    let id = stdout.trim().split(';').next().unwrap_or_default();
+    if id.is_empty() || !id.bytes().all(|b| b.is_ascii_digit()) {
+        bail!("sbatch {}: unexpected output {stdout:?}", script.display());
+    }
+    Ok(id.to_owned())
+}
+
+fn positive(argument: &str, value: u64) -> Result<u32> {
+    match u32::try_from(value) {
+        Ok(v) if v >= 1 => Ok(v),
+        _ => Err(usage(
+            argument,
+            format!(
+                "{value} is out of range: must be between 1 and {}",
+                u32::MAX
+            ),
+        )),
+    }
+}
+
+/// Slurm's `--time` as HH:MM:SS or D-HH:MM:SS, positive.
+fn checked_time(text: &str) -> Result<String, String> {
+    let bad = || format!("{text:?} is not a time limit: use HH:MM:SS or D-HH:MM:SS, e.g. 02:30:00");
+    let (days, clock) = match text.split_once('-') {
+        Some((d, c)) => (Some(d), c),
+        None => (None, text),
+    };
+    let days: u64 = match days {
+        Some(d) if !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()) => {
+            d.parse().map_err(|_| bad())?
+        }
+        Some(_) => return Err(bad()),
+        None => 0,
+    };
+    let fields: Vec<&str> = clock.split(':').collect();
+    let [h, m, s] = fields.as_slice() else {
+        return Err(bad());
+    };
+    let number = |f: &str, digits: std::ops::RangeInclusive<usize>| -> Result<u64, String> {
+        if digits.contains(&f.len()) && f.bytes().all(|b| b.is_ascii_digit()) {
+            f.parse().map_err(|_| bad())
+        } else {
+            Err(bad())
+        }
+    };
+    let max_hour_digits = if days > 0 || text.contains('-') { 2 } else { 6 };
+    let (h, m, s) = (
+        number(h, 1..=max_hour_digits)?,
+        number(m, 2..=2)?,
+        number(s, 2..=2)?,
+    );
+    if m >= 60 || s >= 60 || (text.contains('-') && h >= 24) {
+        return Err(format!(
+            "{text:?}: minutes and seconds must be below 60{}",
+            if text.contains('-') {
+                ", hours below 24 after a day count"
+            } else {
+                ""
+            }
+        ));
+    }
+    if days == 0 && h == 0 && m == 0 && s == 0 {
+        return Err(format!("{text:?}: the time limit must be positive"));
+    }
+    Ok(text.to_owned())
+}
+
+/// Slurm's `--mem`: a positive integer with an optional K/M/G/T suffix.
+fn checked_mem(text: &str) -> Result<String, String> {
+    let digits = text.trim_end_matches(['K', 'M', 'G', 'T', 'k', 'm', 'g', 't']);
+    let suffix_len = text.len() - digits.len();
+    match digits.parse::<u64>() {
+        Ok(n) if n > 0 && suffix_len <= 1 && digits.bytes().all(|b| b.is_ascii_digit()) => {
+            Ok(text.to_uppercase())
+        }
+        _ => Err(format!(
+            "{text:?} is not a memory size: use a positive integer with an optional K, M, G \
+             or T suffix, e.g. 4G"
+        )),
+    }
+}
+
+/// A partition name (or Slurm's comma-separated list of them).
+fn checked_partition(text: &str) -> Result<String, String> {
+    let ok = !text.is_empty()
+        && text.split(',').all(|p| {
+            !p.is_empty()
+                && p.chars()
+                    .all(|c| c.is_ascii_alphanumeric() || "_.-".contains(c))
+        });
+    if ok {
+        Ok(text.to_owned())
+    } else {
+        Err(format!(
+            "{text:?} is not a partition name: letters, digits, '_', '.', '-' (comma-separated \
+             for several)"
+        ))
+    }
+}
+
+/// `#SBATCH` lines are not shell-quoted and `%` starts a file-name pattern there, so the
+/// log paths under the results folder must be plain.
+fn checked_directive_path(path: &Path) -> Result<(), String> {
+    let text = path.to_str().ok_or_else(|| {
+        format!(
+            "{} is not valid UTF-8; Slurm scripts need a plain path",
+            path.display()
+        )
+    })?;
+    match text
+        .chars()
+        .find(|c| c.is_whitespace() || "%\"'\\$`".contains(*c))
+    {
+        None => Ok(()),
+        Some(c) => Err(format!(
+            "{text:?} contains {c:?}, which #SBATCH --output cannot hold; choose a results \
+             folder without whitespace, quotes, '%', '$', '`' or '\\'"
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn time_limits() {
+        for ok in [
+            "00:00:01",
+            "1:00:00",
+            "48:00:00",
+            "2-12:00:00",
+            "0-00:30:00",
+        ] {
+            assert_eq!(checked_time(ok).as_deref(), Ok(ok), "{ok}");
+        }
+        for bad in [
+            "",
+            "1:00",
+            "01:60:00",
+            "01:00:60",
+            "00:00:00",
+            "1-24:00:00",
+            "x-01:00:00",
+            "-01:00:00",
+            "01:0:00",
+            "1h",
+            "01:00:00:00",
+            "1--01:00:00",
+        ] {
+            assert!(checked_time(bad).is_err(), "{bad:?} accepted");
+        }
+    }
+
+    #[test]
+    fn memory_sizes() {
+        assert_eq!(checked_mem("4G").as_deref(), Ok("4G"));
+        assert_eq!(checked_mem("512").as_deref(), Ok("512"));
+        assert_eq!(checked_mem("2g").as_deref(), Ok("2G"));
+        for bad in ["", "0", "G", "4GB", "-1G", "1.5G", "4 G"] {
+            assert!(checked_mem(bad).is_err(), "{bad:?} accepted");
+        }
+    }
+
+    #[test]
+    fn partitions() {
+        assert!(checked_partition("cpu").is_ok());
+        assert!(checked_partition("cpu,long_q").is_ok());
+        for bad in ["", "a b", "cpu,", "x;rm"] {
+            assert!(checked_partition(bad).is_err(), "{bad:?} accepted");
+        }
+    }
+
+    #[test]
+    fn directive_paths() {
+        assert!(checked_directive_path(Path::new("/scratch/r/smoke-1.2")).is_ok());
+        for bad in ["/a b/r", "/r/100%", "/r/$x", "/r/it's"] {
+            assert!(
+                checked_directive_path(Path::new(bad)).is_err(),
+                "{bad:?} accepted"
+            );
+        }
+    }
+
+    #[test]
+    fn max_array_size_from_the_config() {
+        let config = "Configuration data as of 2026-12-13T14:50:00\n\
+                      MailProg                = /bin/mail\n\
+                      MaxArraySize            = 1001\n\
+                      MaxJobCount             = 10000\n";
+        assert_eq!(max_array_size(config), Some(1001));
+        assert_eq!(max_array_size("MaxJobCount = 10000\n"), None);
+    }
+
+    #[test]
+    fn counts_must_be_positive_u32() {
+        assert_eq!(positive("--shards", 4).unwrap(), 4);
+        assert!(positive("--shards", 0).is_err());
+        assert!(positive("--shards", u64::from(u32::MAX) + 1).is_err());
+    }
+}
