@@ -5,10 +5,14 @@ BBI_RELEASE = $(or $(CARGO_TARGET_DIR),target)/release/bbi
 
 .PHONY: sweep test bench lint fmt clean build
 
-## Build in release, run the main design study, then write its report.
+SWEEP_NAME = $(shell sed -n 's/^name *= *"\(.*\)".*/\1/p' $(SPEC) | head -n 1)
+
+## Build in release, run the main design study, then write its report (also when some
+## points failed: exit code 3, they are listed in the report).
 sweep: build
-	$(BBI_RELEASE) sweep $(SPEC)
-	$(BBI_RELEASE) report results/$$(sed -n 's/^name *= *"\(.*\)".*/\1/p' $(SPEC) | head -n 1)
+	$(BBI_RELEASE) sweep $(SPEC) || [ $$? -eq 3 ]
+	@echo "report:"
+	@$(BBI_RELEASE) report results/$(SWEEP_NAME)
 
 build:
 	$(CARGO) build --release --bin bbi

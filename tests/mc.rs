@@ -73,7 +73,15 @@ fn issue_example_prints_the_summary_keys() {
 
 #[test]
 fn spectra_rows_and_sample_options() {
-    let v = json(&["--n-maps", "2", "--n-samples", "300", "--spectra"]);
+    let v = json(&[
+        "--n-maps",
+        "2",
+        "--n-samples",
+        "300",
+        "--spectra",
+        "--beam-scaling",
+        "diffraction",
+    ]);
     assert_eq!(v["n_samples"], 300);
     assert_eq!(v["reconstruction"], "monochromatic");
     let rows = v["spectra"].as_array().expect("spectra array");

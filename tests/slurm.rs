@@ -3,8 +3,8 @@
 //! exactly the dataset of a single-machine `bbi sweep`, and a cancelled array task is
 //! rerun, alone, by a re-submission.
 //!
-//! The Slurm tests are skipped with a visible message when `sbatch` is absent, unless
-//! `BBI_REQUIRE_SLURM=1` (CI), which turns a missing Slurm into a failure.
+//! The Slurm tests are skipped with a visible message when `sbatch` is absent or no
+//! controller answers, unless `BBI_REQUIRE_SLURM=1` (CI), which turns that into a failure.
 
 use std::fmt::Write as _;
 use std::fs;
@@ -236,27 +236,35 @@ fn complete_shards_are_left_out_of_the_array() {
 
 // --- On a real Slurm ------------------------------------------------------------------
 
-/// Whether the Slurm tests can run; panics when CI requires them and Slurm is missing.
+/// Whether the Slurm tests can run: `sbatch` is installed and a controller answers.
+/// Panics instead when CI requires them (`BBI_REQUIRE_SLURM=1`).
 fn slurm_available(test: &str) -> bool {
-    let found = Command::new("sbatch")
-        .arg("--version")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if !found {
-        assert!(
-            std::env::var("BBI_REQUIRE_SLURM").as_deref() != Ok("1"),
-            "BBI_REQUIRE_SLURM=1 but sbatch is not on PATH: start the cluster with \
-             `bash tests/slurm/start.sh` (as root)"
-        );
-        // Straight to the stderr handle: libtest captures `eprintln!` of passing tests,
-        // and a skip must be visible in a plain `cargo test`.
-        let _ = writeln!(
-            std::io::stderr(),
-            "SKIPPED: {test}: sbatch not found (start a local cluster with \
-             `sudo bash tests/slurm/start.sh`, or set BBI_REQUIRE_SLURM=1 to make this fail)"
-        );
-    }
-    found
+    let succeeds = |program: &str, arg: &str| {
+        Command::new(program)
+            .arg(arg)
+            .output()
+            .is_ok_and(|o| o.status.success())
+    };
+    let missing = if !succeeds("sbatch", "--version") {
+        "sbatch not found"
+    } else if !succeeds("scontrol", "ping") {
+        "sbatch found but no Slurm controller answers `scontrol ping`"
+    } else {
+        return true;
+    };
+    assert!(
+        std::env::var("BBI_REQUIRE_SLURM").as_deref() != Ok("1"),
+        "BBI_REQUIRE_SLURM=1 but {missing}: start the cluster with \
+         `bash tests/slurm/start.sh` (as root)"
+    );
+    // Straight to the stderr handle: libtest captures `eprintln!` of passing tests,
+    // and a skip must be visible in a plain `cargo test`.
+    let _ = writeln!(
+        std::io::stderr(),
+        "SKIPPED: {test}: {missing} (start a local cluster with \
+         `sudo bash tests/slurm/start.sh`, or set BBI_REQUIRE_SLURM=1 to make this fail)"
+    );
+    false
 }
 
 /// Ids printed by `bbi slurm --submit`: "array job <id>: ..." and "merge job <id>...".

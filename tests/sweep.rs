@@ -2,6 +2,9 @@
 //! error messages, determinism across thread counts, shards + merge, and reading the
 //! tables from outside with Python (pyarrow, polars or DuckDB).
 
+// Skips must be visible in a plain `cargo test`.
+#![allow(clippy::print_stderr)]
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -22,6 +25,14 @@ fn tmp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("bbi-e2e-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     d
+}
+
+/// A fresh folder holding `file` with `contents`; returns the file's path.
+fn spec_file(dir: &Path, file: &str, contents: &str) -> PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let path = dir.join(file);
+    std::fs::write(&path, contents).unwrap();
+    path
 }
 
 fn text(b: &[u8]) -> String {
@@ -46,8 +57,10 @@ fn assert_same(a: &Path, b: &Path) {
         let fb = std::fs::read(b.join(t.file_name())).unwrap();
         assert!(
             fa == fb,
-            "{} differs between {a:?} and {b:?}",
-            t.file_name()
+            "{} differs between {} and {}",
+            t.file_name(),
+            a.display(),
+            b.display()
         );
     }
     let fp = |d: &Path| table_fingerprint(&d.join("points.parquet"), &[col::ELAPSED_S]).unwrap();
@@ -71,14 +84,9 @@ fn dry_run_prints_count_cost_and_first_rows() {
 #[test]
 fn bad_spec_exits_2_with_file_line_key_value_and_range() {
     let dir = tmp("bad");
-    std::fs::create_dir_all(&dir).unwrap();
-    let spec = dir.join("bad.toml");
     let good = std::fs::read_to_string(SMOKE).unwrap();
-    std::fs::write(
-        &spec,
-        good.replace("n_subbands = [1, 3]", "n_subbands = [1, 300]"),
-    )
-    .unwrap();
+    let bad = good.replace("n_subbands = [1, 3]", "n_subbands = [1, 300]");
+    let spec = spec_file(&dir, "bad.toml", &bad);
     let out = bbi(&[
         "sweep",
         spec.to_str().unwrap(),
@@ -156,6 +164,15 @@ fn threads_do_not_change_the_results_and_python_reads_them() {
     python_reads(&a);
 }
 
+/// A visible skip; CI sets `BBI_REQUIRE_PYTHON=1` so that it fails instead.
+fn skip_python(why: &str) {
+    assert!(
+        std::env::var("BBI_REQUIRE_PYTHON").as_deref() != Ok("1"),
+        "BBI_REQUIRE_PYTHON=1 but the Python readers cannot run: {why}"
+    );
+    eprintln!("SKIPPED python readers: {why}");
+}
+
 /// Reads the smoke tables with whichever of pyarrow, polars, DuckDB is installed and
 /// checks column types, the provenance metadata and κ1 against its closed form
 /// (Gaussian band: κ1² = 1 + Ω (b/√2π)² ℓ²/2π).
@@ -168,6 +185,7 @@ def kappa1(fwhm_deg, b, ell):
     omega = 2 * math.pi * sigma ** 2
     return math.sqrt(1 + omega * (b / math.sqrt(2 * math.pi)) ** 2 * ell ** 2 / (2 * math.pi))
 want = kappa1(10.0, 0.1, 20.0)
+ran = []
 try:
     import pyarrow.parquet as pq
     t = pq.read_table(d + "/points.parquet")
@@ -179,29 +197,28 @@ try:
     meta = pq.read_metadata(d + "/ell.parquet").metadata
     assert meta[b"bbi.schema_version"] == b"1", meta
     assert meta[b"bbi.git_sha"] == b"e2e-test-sha", meta
-    spec = json.loads(meta[b"bbi.spec"])
-    assert spec["name"] == "smoke"
+    assert json.loads(meta[b"bbi.spec"])["name"] == "smoke"
     ell = pq.read_table(d + "/ell.parquet").to_pylist()
     row = [r for r in ell if r["point_id"] == 0 and r["ell"] == 20.0][0]
     assert abs(row["kappa1"] / want - 1) < 1e-9, (row, want)
-    assert sum(1 for r in ell) == 256
+    assert len(ell) == 256
     mc = pq.read_table(d + "/mc_spectra.parquet")
     assert set(mc.column("spectrum").to_pylist()) == {"TT", "EE", "BB"}
-    print("pyarrow ok")
-    sys.exit(0)
+    ran.append("pyarrow")
 except ImportError:
     pass
 try:
     import duckdb
-    rel = duckdb.sql(f"select kappa1 from '{d}/ell.parquet' where point_id = 0 and ell = 20")
-    (got,) = rel.fetchone()
+    [(got,)] = duckdb.sql(f"select kappa1 from '{d}/ell.parquet' where point_id = 0 and ell = 20").fetchall()
     assert abs(got / want - 1) < 1e-9
-    types = dict(duckdb.sql(f"describe select * from '{d}/points.parquet'").fetchall()[i][:2] for i in range(3))
+    types = {r[0]: r[1] for r in duckdb.sql(f"describe select * from '{d}/points.parquet'").fetchall()}
     assert types["point_id"] == "UBIGINT" and types["bandwidth"] == "DOUBLE", types
+    assert types["bandpass"] == "VARCHAR" and types["mc_run"] == "BOOLEAN", types
     meta = dict(duckdb.sql(f"select key::varchar, value::varchar from parquet_kv_metadata('{d}/ell.parquet')").fetchall())
     assert meta["bbi.schema_version"] == "1", meta
-    print("duckdb ok")
-    sys.exit(0)
+    [(n,)] = duckdb.sql(f"select count(*) from '{d}/points.parquet' join '{d}/ell.parquet' using (point_id)").fetchall()
+    assert n == 256
+    ran.append("duckdb")
 except ImportError:
     pass
 try:
@@ -209,11 +226,14 @@ try:
     df = pl.read_parquet(d + "/ell.parquet")
     got = df.filter((pl.col("point_id") == 0) & (pl.col("ell") == 20.0))["kappa1"][0]
     assert abs(got / want - 1) < 1e-9
-    assert pl.read_parquet(d + "/points.parquet").schema["point_id"] == pl.UInt64
-    print("polars ok")
-    sys.exit(0)
+    schema = pl.read_parquet_schema(d + "/points.parquet")
+    assert schema["point_id"] == pl.UInt64 and schema["n_subbands"] == pl.Int64, schema
+    assert schema["bandpass"] == pl.String and schema["mc_run"] == pl.Boolean, schema
+    ran.append("polars")
 except ImportError:
-    sys.exit(77)
+    pass
+print("readers ok:", " ".join(ran))
+sys.exit(0 if ran else 77)
 "#;
     let out = match Command::new("python3")
         .arg("-c")
@@ -222,17 +242,12 @@ except ImportError:
         .output()
     {
         Ok(o) => o,
-        Err(e) => {
-            eprintln!("SKIPPED python readers: python3 not available ({e})");
-            return;
-        }
+        Err(e) => return skip_python(&format!("python3 not available ({e})")),
     };
     if out.status.code() == Some(77) {
-        eprintln!(
-            "SKIPPED python readers: none of pyarrow, polars, duckdb is installed \
-             (`pip install pyarrow polars duckdb`; .ci/run installs them)"
+        return skip_python(
+            "none of pyarrow, polars, duckdb is installed (`pip install pyarrow polars duckdb`)",
         );
-        return;
     }
     assert!(
         out.status.success(),
@@ -240,7 +255,9 @@ except ImportError:
         text(&out.stdout),
         text(&out.stderr)
     );
-    assert!(text(&out.stdout).contains(" ok"));
+    let said = text(&out.stdout);
+    assert!(said.contains("readers ok: "), "{said}");
+    eprintln!("python {}", said.trim());
 }
 
 #[test]
@@ -287,14 +304,12 @@ fn shards_merge_into_the_single_run() {
 #[test]
 fn failed_points_exit_3_with_a_summary() {
     let dir = tmp("failing");
-    std::fs::create_dir_all(&dir).unwrap();
-    let spec = dir.join("fail.toml");
-    std::fs::write(
-        &spec,
+    let spec = spec_file(
+        &dir,
+        "fail.toml",
         "name = \"fail\"\nstages = [\"analytic\", \"mc\"]\nell = [100]\n[fixed]\nn_horns = 4\n\
          n_maps = 2\nn_freq = 8\n[axes]\nn_phases = [2, 6]\n",
-    )
-    .unwrap();
+    );
     let out = bbi(&[
         "sweep",
         spec.to_str().unwrap(),
@@ -306,4 +321,64 @@ fn failed_points_exit_3_with_a_summary() {
     assert!(err.contains("1 point(s) failed:"), "{err}");
     assert!(err.contains("1 x mc: singular design matrix"), "{err}");
     assert!(dir.join("o/points.parquet").exists());
+}
+
+#[test]
+fn sigterm_keeps_completed_points_and_resume_finishes() {
+    let dir = tmp("sigterm");
+    // 40 small MC points (~0.05-0.1 s each in a debug build) on one thread.
+    let spec = spec_file(
+        &dir,
+        "slow.toml",
+        "name = \"slow\"\nstages = [\"mc\"]\nrow_group_points = 4\n[fixed]\nn_horns = 9\n\
+         n_maps = 4\nn_freq = 8\n[axes]\nbandwidth = { linspace = [0.05, 0.4, 20] }\n\
+         phase_law = [\"constant\", \"linear\"]\n",
+    );
+    let out = dir.join("o");
+    let (spec_s, out_s) = (spec.to_str().unwrap(), out.to_str().unwrap());
+    let child = Command::new(env!("CARGO_BIN_EXE_bbi"))
+        .args(["sweep", spec_s, "--threads", "1", "--quiet", "--out", out_s])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Wait for the first completed batch, then ask the run to stop.
+    let parts = out.join(".parts");
+    let t0 = std::time::Instant::now();
+    while !std::fs::read_dir(&parts).is_ok_and(|mut d| {
+        d.any(|e| e.is_ok_and(|e| e.file_name().to_string_lossy().starts_with("part-")))
+    }) {
+        assert!(t0.elapsed().as_secs() < 60, "no batch completed");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let kill = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(kill.success());
+    let stopped = child.wait_with_output().unwrap();
+    let err = text(&stopped.stderr);
+    if stopped.status.code() == Some(0) {
+        eprintln!("the run finished before the signal arrived; nothing to resume");
+        return;
+    }
+    assert_eq!(stopped.status.code(), Some(130), "{err}");
+    assert!(err.contains("--resume"), "{err}");
+    assert!(
+        !out.join("points.parquet").exists(),
+        "no final table after an interrupt"
+    );
+    let resumed = run_ok(&["sweep", spec_s, "--resume", "--out", out_s]);
+    let s = text(&resumed.stdout);
+    assert!(s.contains("sweep slow: 40 points"), "{s}");
+    assert!(!s.contains(" 0 resumed"), "{s}");
+    assert!(!parts.exists());
+    let reference = dir.join("ref");
+    run_ok(&[
+        "sweep",
+        spec_s,
+        "--quiet",
+        "--out",
+        reference.to_str().unwrap(),
+    ]);
+    assert_same(&reference, &out);
 }

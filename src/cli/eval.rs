@@ -11,21 +11,31 @@ use bbi_physics::{
 
 use super::usage;
 
-/// Analytic smearing quantities (κ1, Ω_s, K_sp, K_sp^SB, ...) of one configuration.
-///
-/// Prints one record per (ℓ, n_subbands), ℓ-major, with the fields ell, n_subbands,
-/// kappa1, omega_s_sr, k_sp, k_sp_subband, subband_inefficiency, ell_centroid_shift
-/// (the columns of ell.parquet). Conventions (docs/conventions.md): the bandwidth is
-/// the paper's b = Δν/ν0 with Δν = ∫J dν / J(ν0) (a Gaussian of b = 0.2 has
-/// σ_ν/ν0 = 0.0798); the beam FWHM is that of the power pattern, Ω = 2πσ²
-/// (15° ⇒ 0.077661 sr); ℓ = 2π|u0| with u0 in wavelengths at ν0. κ1 = Ω/Ω_s;
-/// K_sp = κ1^{3/2}; K_sp^SB(n) = n(1 + (κ1² − 1)/n²)^{3/4}; the centroid shift is
-/// ℓ_c − ℓ of the window |K(u0, w)|² projected on u0 (0 for the approximate kernel of a
-/// symmetric band). Defaults are the paper's fiducial instrument.
-///
-/// Example: bbi eval --fwhm-deg 15 --nu0-ghz 90 --bandwidth 0.2 --bandpass gaussian
-/// --ell 50,100,150,200 --n-subbands 1,2,5 --format json
+/// Shown by `bbi eval --help`: what the numbers mean.
+const CONVENTIONS: &str = "\
+Prints one record per (ℓ, n_subbands), ℓ-major, with the fields ell, n_subbands, kappa1,
+omega_s_sr, k_sp, k_sp_subband, subband_inefficiency, ell_centroid_shift (the columns of
+ell.parquet).
+
+Conventions (docs/conventions.md):
+  bandwidth  paper b = Δν/ν0 with Δν = ∫J dν / J(ν0); a Gaussian of b = 0.2 has
+             σ_ν/ν0 = 0.0798 (QUBIC edges 0.188, litebird_sim 0.283)
+  beam       FWHM of the power pattern, Ω = 2πσ² (15° ⇒ 0.077661 sr)
+  ℓ          2π|u0|, u0 in wavelengths at ν0
+  kappa1     Ω/Ω_s, Ω_s = K(u0, w = u0) in sr
+  k_sp       κ1^{3/2};  k_sp_subband = n (1 + (κ1² − 1)/n²)^{3/4}
+  shift      ℓ_c − ℓ, ℓ_c the centroid of the window |K(u0, w)|² projected on u0
+             (0 for the approximate kernel of a band symmetric about ν0)
+Defaults are the paper's fiducial instrument (15°, 90 GHz, 20% Gaussian band).
+
+Example:
+  bbi eval --fwhm-deg 15 --nu0-ghz 90 --bandwidth 0.2 --bandpass gaussian \\
+           --ell 50,100,150,200 --n-subbands 1,2,5 --format json";
+
+/// Analytic smearing quantities (κ1, Ω_s, K_sp, K_sp^SB, ...) of one configuration
+/// (see [`CONVENTIONS`]).
 #[derive(Debug, clap::Args)]
+#[command(after_long_help = CONVENTIONS)]
 pub struct Args {
     /// FWHM of the horns' power pattern at ν0, in degrees (> 0).
     #[arg(

@@ -34,9 +34,10 @@ pub struct Args {
     /// FWHM of the horns' power pattern at ν0, in degrees (> 0).
     #[arg(long, value_name = "DEG", allow_hyphen_values = true)]
     fwhm_deg: Option<f64>,
-    /// Scale the beam with frequency (Ω_ν = Ω(ν0/ν)², diffraction-limited horns).
-    #[arg(long)]
-    beam_scaling: bool,
+    /// Beam size versus frequency: none (Ω fixed, the paper's MC) or diffraction
+    /// (Ω_ν = Ω(ν0/ν)², diffraction-limited horns).
+    #[arg(long, value_enum, default_value = "none")]
+    beam_scaling: BeamScaling,
     /// Central frequency ν0 in GHz (> 0).
     #[arg(long, value_name = "GHZ", allow_hyphen_values = true)]
     nu0_ghz: Option<f64>,
@@ -111,6 +112,12 @@ pub struct Args {
 enum Format {
     Table,
     Json,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum BeamScaling {
+    None,
+    Diffraction,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -197,7 +204,7 @@ fn config(args: &Args) -> anyhow::Result<McConfig> {
         n_horns: args.n_horns.unwrap_or(d.n_horns),
         horn_spacing_lambda: args.horn_spacing_lambda.unwrap_or(d.horn_spacing_lambda),
         fwhm_deg: args.fwhm_deg.unwrap_or(d.fwhm_deg),
-        beam_frequency_scaling: args.beam_scaling,
+        beam_frequency_scaling: args.beam_scaling == BeamScaling::Diffraction,
         nu0_ghz,
         bandpass,
         phase_law,
@@ -234,7 +241,6 @@ fn flag(err: &SimError, args: &Args) -> String {
             "--bandpass".to_owned()
         }
         Some("bandpass") => "--bandwidth".to_owned(),
-        Some("beam_frequency_scaling") => "--beam-scaling".to_owned(),
         Some(parameter) => format!("--{}", parameter.replace('_', "-")),
         None => "--n-phases/--n-samples/--phase-range-turns".to_owned(),
     }

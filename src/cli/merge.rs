@@ -5,6 +5,8 @@ use std::process::ExitCode;
 
 use bbi_sweep::{failure_report, merge};
 
+use super::sweep::{say, warn};
+
 /// Merge the shard folders of one sweep into one dataset.
 ///
 /// Refuses folders of different specs (spec hash), unfinished shards, duplicated and
@@ -26,17 +28,17 @@ pub struct Args {
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let summary = merge(&args.inputs, &args.out).map_err(super::sweep::classify)?;
     if !args.quiet {
-        println!(
-            "merged {} folders: {} points -> {}",
+        say(&format!(
+            "merged {} folders: {} points -> {}\n",
             summary.n_inputs,
             summary.n_points,
             args.out.display()
-        );
+        ));
     }
     if summary.failures.is_empty() {
         Ok(ExitCode::SUCCESS)
     } else {
-        eprintln!("{}", failure_report(&summary.failures, 10));
+        warn(&failure_report(&summary.failures, 10));
         Ok(ExitCode::from(3))
     }
 }

@@ -88,9 +88,15 @@ impl Observer for Progress {
         };
         bar.set_style(
             ProgressStyle::with_template(
-                "{bar:40.cyan/blue} {pos}/{len} points  {per_sec}  ETA {eta}  {msg}",
+                "{bar:40.cyan/blue} {pos}/{len} points  {rate}  ETA {eta}  {msg}",
             )
-            .expect("valid template"),
+            .expect("valid template")
+            .with_key(
+                "rate",
+                |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                    let _ = write!(w, "{:.1} points/s", s.per_sec());
+                },
+            ),
         );
         if already_done > 0 {
             bar.set_message(format!("({already_done} resumed)"));
@@ -112,6 +118,16 @@ impl Observer for Progress {
 }
 
 static CANCEL: AtomicBool = AtomicBool::new(false);
+
+/// Writes to stdout; a closed pipe (`| head`) is not an error of a sweep.
+pub(super) fn say(text: &str) {
+    let _ = std::io::stdout().write_all(text.as_bytes());
+}
+
+/// Writes a line to stderr.
+pub(super) fn warn(text: &str) {
+    let _ = writeln!(std::io::stderr(), "{text}");
+}
 
 /// The `--dry-run` report (written at once, so that `| head` does not break it).
 fn dry_run(spec: &Spec, shard: Option<Shard>, threads: usize) -> String {
@@ -169,9 +185,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     };
     if args.dry_run {
         validate_points(&spec, args.shard).map_err(|e| UsageError(e.to_string()))?;
-        let report = dry_run(&spec, args.shard, pool.current_num_threads());
-        // A closed pipe (`| head`) is not an error of the dry run.
-        let _ = std::io::stdout().write_all(report.as_bytes());
+        say(&dry_run(&spec, args.shard, pool.current_num_threads()));
         return Ok(ExitCode::SUCCESS);
     }
     let out = args
@@ -182,9 +196,10 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     // (completed batches are already safe on disk).
     ctrlc::set_handler(|| {
         if CANCEL.swap(true, Ordering::SeqCst) {
+            #[allow(clippy::exit, reason = "a second interrupt aborts at once, by design")]
             std::process::exit(130);
         }
-        eprintln!("\ninterrupted: finishing the running points (again to abort)");
+        warn("\ninterrupted: finishing the running points (again to abort)");
     })
     .context("installing the interrupt handler")?;
     let progress = Progress {
@@ -204,7 +219,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         b.finish_and_clear();
     }
     if summary.interrupted {
-        eprintln!(
+        warn(&format!(
             "interrupted: {} of {} points done, kept in {}; finish with `bbi sweep {} --resume{}`",
             summary.n_resumed + summary.n_run,
             summary.n_points,
@@ -214,24 +229,24 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
                 .as_ref()
                 .map(|o| format!(" --out {}", o.display()))
                 .unwrap_or_default()
-        );
+        ));
         return Ok(ExitCode::from(130));
     }
     if !args.quiet {
-        println!(
-            "sweep {}: {} points ({} run, {} resumed) in {:.1} s -> {}",
+        say(&format!(
+            "sweep {}: {} points ({} run, {} resumed) in {:.1} s -> {}\n",
             spec.name,
             summary.n_points,
             summary.n_run,
             summary.n_resumed,
             summary.elapsed_s,
             out.display()
-        );
+        ));
     }
     if summary.failures.is_empty() {
         Ok(ExitCode::SUCCESS)
     } else {
-        eprintln!("{}", failure_report(&summary.failures, 10));
+        warn(&failure_report(&summary.failures, 10));
         Ok(ExitCode::from(3))
     }
 }

@@ -3,10 +3,11 @@ use std::f64::consts::PI;
 use serde::{Deserialize, Serialize};
 
 use crate::PhysicsError;
-use crate::quadrature::{composite, uniform_edges};
+use crate::quadrature::{composite, gauss_hermite, uniform_edges};
 
-/// Half-width, in σ_ν, at which Gaussian bands are truncated by [`Bandpass::quadrature`]
-/// (the neglected mass, 2·10⁻⁹, is put back by renormalising the weights).
+/// Half-width, in σ_ν, at which [`Bandpass::quadrature`] truncates a Gaussian band when
+/// it cannot use Gauss–Hermite (the neglected mass, 2·10⁻⁹, is put back by
+/// renormalising the weights).
 pub const GAUSSIAN_CUT: f64 = 6.0;
 
 /// Truncation of Gaussian bands inside the crate's own integrals (neglected mass 10⁻¹⁷).
@@ -281,11 +282,15 @@ impl Bandpass {
     }
 
     /// Quadrature nodes and weights in x for ∫ f(x) J_N dx ≈ Σ w_i f(x_i) with Σ w_i = 1.
-    /// Gaussian bands are truncated at ±`GAUSSIAN_CUT`σ (6σ) and renormalised.
     /// `n` is the number of nodes; the same rule feeds the MC frequency grid.
     ///
-    /// Gaussian and top-hat: n-point Gauss–Legendre on the support, weights J_N(x_i)·w_i
-    /// (exact for the top-hat up to polynomial degree 2n − 1). Tabulated: when n is at
+    /// Gaussian: n-point Gauss–Hermite, x_i = 1 + √2 σ t_i, exact for polynomials of
+    /// degree 2n − 1 (n = 8 already gives the variance to 10⁻¹⁵, where Gauss–Legendre on
+    /// ±6σ is 30% off); its outer nodes reach ±√(2n)σ, so when one of them would fall at
+    /// ν ≤ 0 (wide bands, large n) the rule is n-point Gauss–Legendre on ±`GAUSSIAN_CUT`σ
+    /// (6σ, clipped at ν = 0) with weights J_N(x_i)·w_i renormalised (good for n ≳ 24).
+    /// Top-hat: n-point Gauss–Legendre on the support (exact up to degree 2n − 1).
+    /// Tabulated: when n is at
     /// least twice the number of non-zero segments, Gauss–Legendre inside each segment
     /// (nodes shared out as evenly as possible), so kinks never fall inside a panel;
     /// otherwise one rule over the whole support. Returns an empty rule for n = 0.
@@ -313,6 +318,17 @@ impl Bandpass {
                 composite(&[lo, hi], n)
             }
         } else {
+            if let Some(sigma) = self.sigma_x() {
+                let rule = gauss_hermite(n);
+                let scale = std::f64::consts::SQRT_2 * sigma;
+                if rule.iter().all(|&(t, _)| 1.0 + scale * t > 0.0) {
+                    let total: f64 = rule.iter().map(|r| r.1).sum();
+                    return rule
+                        .into_iter()
+                        .map(|(t, w)| (1.0 + scale * t, w / total))
+                        .collect();
+                }
+            }
             let (lo, hi) = self.support(GAUSSIAN_CUT);
             composite(&[lo, hi], n)
         };

@@ -18,6 +18,17 @@
 //!   [`subband_inefficiency`], [`kappa2`], [`delta_cl_bi`], [`heterodyne_ratio`],
 //!   [`imager_ratio`], [`optimal_bandwidth`], ...
 //! - [`PhysicsError`]
+//!
+//! ```
+//! use bbi_physics::{Bandpass, Beam, Instrument, KernelModel, ell_records};
+//!
+//! let beam = Beam::from_fwhm_deg(15.0, false)?;
+//! let instrument = Instrument::new(beam, Bandpass::gaussian(0.2)?, 90.0)?;
+//! let rows = ell_records(&instrument, &[150.0], &[1, 2], KernelModel::Approximate)?;
+//! assert!((rows[0].k_sp - 2.1474).abs() < 1e-4); // paper §4.1: "about 2"
+//! assert!(rows[1].subband_inefficiency > 1.0);
+//! # Ok::<(), bbi_physics::PhysicsError>(())
+//! ```
 
 mod bandpass;
 mod beam;

@@ -102,6 +102,12 @@ mod tests {
         assert!(k30 < 0.0 && k30 > -1e-2, "{k30}");
         assert!(k90 < 0.0 && k90 > -3e-2, "{k90}");
         assert!(k250 > 3e-3 && k250 < 3e-2, "{k250}");
+        // Same signs for the CMB at 2.725 K: −1.4e−4, −6.7e−4, +1.5e−2.
+        let cmb: Vec<f64> = [30.0, 90.0, 250.0]
+            .iter()
+            .map(|&nu| kappa2(&band, nu, T_CMB_K).unwrap() - 1.0)
+            .collect();
+        assert!(cmb[0] < 0.0 && cmb[1] < 0.0 && cmb[2] > 1e-2, "{cmb:?}");
         // Rayleigh–Jeans limit: ratio → x², κ2 → 1.
         let rj = kappa2(&band, 0.01, 3.0).unwrap();
         assert!((rj - 1.0).abs() < 1e-6, "{rj}");

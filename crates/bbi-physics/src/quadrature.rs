@@ -27,6 +27,49 @@ pub(crate) fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
     rule
 }
 
+/// Nodes and weights of the n-point Gauss–Hermite rule, ∫ f(t) e^{−t²} dt ≈ Σ w f(t)
+/// (Newton iteration on the orthonormal Hermite recurrence; Numerical Recipes' gauher
+/// initial guesses).
+pub(crate) fn gauss_hermite(n: usize) -> Vec<(f64, f64)> {
+    let pi_quarter = std::f64::consts::PI.powf(-0.25);
+    let nf = n as f64;
+    let mut roots = vec![0.0; n];
+    let half = n.div_ceil(2);
+    let mut t = 0.0;
+    let mut rule = vec![(0.0, 0.0); n];
+    for i in 0..half {
+        t = match i {
+            0 => (2.0 * nf + 1.0).sqrt() - 1.85575 * (2.0 * nf + 1.0).powf(-1.0 / 6.0),
+            1 => t - 1.14 * nf.powf(0.426) / t,
+            2 => 1.86 * t - 0.86 * roots[0],
+            3 => 1.91 * t - 0.91 * roots[1],
+            _ => 2.0 * t - roots[i - 2],
+        };
+        let mut derivative = 0.0;
+        for _ in 0..100 {
+            // Orthonormal recurrence: p_k = t√(2/k) p_{k−1} − √((k−1)/k) p_{k−2}.
+            let (mut p1, mut p2) = (pi_quarter, 0.0);
+            for k in 1..=n {
+                let kf = k as f64;
+                let p3 = p2;
+                p2 = p1;
+                p1 = t * (2.0 / kf).sqrt() * p2 - ((kf - 1.0) / kf).sqrt() * p3;
+            }
+            derivative = (2.0 * nf).sqrt() * p2;
+            let step = p1 / derivative;
+            t -= step;
+            if step.abs() <= 1e-15 * t.abs().max(1.0) {
+                break;
+            }
+        }
+        roots[i] = t;
+        let weight = 2.0 / (derivative * derivative);
+        rule[i] = (-t, weight);
+        rule[n - 1 - i] = (t, weight);
+    }
+    rule
+}
+
 /// P_n(t) and P_n'(t) by the three-term recurrence.
 fn legendre_with_derivative(n: usize, t: f64) -> (f64, f64) {
     let (mut p0, mut p1) = (1.0, t);
@@ -76,6 +119,29 @@ mod tests {
                 let exact = 2.0 / (2.0 * k as f64 + 1.0);
                 let got: f64 = rule.iter().map(|&(t, w)| w * t.powi(2 * k as i32)).sum();
                 assert!((got - exact).abs() < 1e-13, "n={n} k={k}: {got} vs {exact}");
+            }
+        }
+    }
+
+    #[test]
+    fn gauss_hermite_integrates_moments_of_the_gaussian() {
+        // ∫ t^{2k} e^{−t²} dt = Γ(k + 1/2) = √π (2k − 1)!!/2^k, exact to degree 2n − 1.
+        for n in [1, 4, 16, 24] {
+            let rule = gauss_hermite(n);
+            assert_eq!(rule.len(), n);
+            let mut exact = std::f64::consts::PI.sqrt();
+            for k in 0..n {
+                let got: f64 = rule.iter().map(|&(t, w)| w * t.powi(2 * k as i32)).sum();
+                let odd: f64 = rule
+                    .iter()
+                    .map(|&(t, w)| w * t.powi(2 * k as i32 + 1))
+                    .sum();
+                assert!(
+                    (got / exact - 1.0).abs() < 1e-12,
+                    "n={n} k={k}: {got} vs {exact}"
+                );
+                assert!(odd.abs() < 1e-12 * exact.max(1.0), "n={n} k={k}: {odd}");
+                exact *= (2 * k + 1) as f64 / 2.0;
             }
         }
     }

@@ -66,9 +66,10 @@ pub struct EllRecord {
     pub ell: f64,
     /// Number of virtual sub-bands n.
     pub n_subbands: u32,
-    /// κ1 = Ω/Ω_s (dimensionless).
+    /// κ1 = Ω/Ω_s (dimensionless; with the refined kernel and a diffraction-scaled beam
+    /// κ1 → 1/κ2 as ℓ → 0, since β̃^T(0, 0) = Ωκ2).
     pub kappa1: f64,
-    /// Effective beam Ω_s in sr.
+    /// Effective beam Ω_s = K(u0, w = u0) of the chosen kernel, in sr (eq. effbeam).
     pub omega_s_sr: f64,
     /// Smearing penalty K_sp = κ1^{3/2}.
     pub k_sp: f64,
@@ -119,7 +120,7 @@ enum ClosedForm {
 /// Gauss–Legendre panels refined geometrically around x = 1. Centroid and ∫|K|² d²w:
 /// exact w-integrals of pairs of band frequencies on an ℓ-independent (s, m) grid (see
 /// the `window` module); with a fixed beam Ω the m-sums are precomputed, so one ℓ costs
-/// ~10² exponentials (10⁴ for the refined kernel with a scaling beam). Grids are built
+/// ~10² exponentials (~2·10³ for the refined kernel with a scaling beam). Grids are built
 /// lazily, once, and the evaluator is `Sync` (share it between threads).
 #[derive(Debug)]
 pub struct EllEvaluator {
@@ -405,4 +406,33 @@ pub fn kernel_profiles(
         }
     }
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn evaluator_can_be_shared_between_threads() {
+        fn assert_sync<T: Sync + Send>() {}
+        assert_sync::<EllEvaluator>();
+        let instrument = Instrument::new(
+            Beam::from_fwhm_deg(15.0, true).unwrap(),
+            Bandpass::top_hat(0.2).unwrap(),
+            150.0,
+        )
+        .unwrap();
+        let evaluator = EllEvaluator::new(&instrument, KernelModel::Refined).unwrap();
+        let evaluator = &evaluator;
+        let shifts: Vec<f64> = std::thread::scope(|scope| {
+            let handles = [50.0, 150.0].map(|ell| {
+                scope.spawn(move || evaluator.kernel_at(ell).unwrap().ell_centroid_shift)
+            });
+            handles.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        assert_eq!(
+            shifts[1],
+            evaluator.kernel_at(150.0).unwrap().ell_centroid_shift
+        );
+    }
 }

@@ -13,7 +13,7 @@
 use std::f64::consts::PI;
 
 use crate::bandpass::GAUSSIAN_CUT_INTEGRALS;
-use crate::quadrature::{composite, gauss_legendre, uniform_edges};
+use crate::quadrature::{composite, gauss_hermite, gauss_legendre, uniform_edges};
 use crate::{Bandpass, Instrument, KernelModel};
 
 /// Geometric s-panels: s_max·2⁻ᵏ for k ≤ this.
@@ -23,6 +23,9 @@ const NODES: usize = 8;
 /// Smooth m-ranges: 4 panels of this many nodes (a Gaussian band's e^{−(m−1)²/σ²} over
 /// ±6σ needs 12 for 10⁻¹¹).
 const NODES_SMOOTH_M: usize = 12;
+/// Gauss–Hermite nodes in m for a Gaussian band, whose J(m + s/2)J(m − s/2) is exactly
+/// e^{−s²/4σ²}e^{−(m−1)²/σ²}/(2πσ²) (used unless ν = 0 is within 6.5σ of ν0).
+const NODES_HERMITE_M: usize = 16;
 /// Nodes per m-panel between the kinks of a table.
 const NODES_BETWEEN_KINKS: usize = 4;
 /// Tables with more rows skip the s-kinks at row differences (O(rows²) edges).
@@ -44,11 +47,13 @@ impl<'a> Spectral<'a> {
     }
 
     fn weight(&self, x: f64) -> f64 {
-        let j = self.instrument.bandpass.density(x);
-        match self.x0 {
-            Some(x0) => j * crate::planck::planck_derivative_ratio(x, x0),
-            None => j,
-        }
+        self.instrument.bandpass.density(x) * self.spectral_factor(x)
+    }
+
+    /// The weight without J_N: the Planck ratio for β̃^T, 1 for β̃.
+    fn spectral_factor(&self, x: f64) -> f64 {
+        self.x0
+            .map_or(1.0, |x0| crate::planck::planck_derivative_ratio(x, x0))
     }
 
     fn omega(&self, x: f64) -> f64 {
@@ -124,7 +129,24 @@ impl PairGrid {
             reduced: None,
             a_min: f64::INFINITY,
         };
+        let hermite = band
+            .sigma_x()
+            .filter(|sigma| 1.0 - 6.5 * sigma > 0.0)
+            .map(|sigma| (sigma, gauss_hermite(NODES_HERMITE_M)));
         for &(s, ws) in &s_nodes {
+            if let Some((sigma, rule)) = &hermite {
+                let product = (-s * s / (4.0 * sigma * sigma)).exp() / (2.0 * PI * sigma * sigma);
+                grid.s.push(s);
+                grid.start.push(grid.f.len());
+                for &(t, wt) in rule {
+                    let m = 1.0 + sigma * t;
+                    let (x, xp) = (m + 0.5 * s, m - 0.5 * s);
+                    let weight =
+                        product * spectral.spectral_factor(x) * spectral.spectral_factor(xp);
+                    grid.push_pair(2.0 * ws * sigma * wt * weight, x, xp, &spectral);
+                }
+                continue;
+            }
             let (m_lo, m_hi) = match band.sigma_x() {
                 // J(m + s/2) J(m − s/2) ∝ e^{−(m−1)²/σ²}: ±6σ in m is 10⁻¹⁶.
                 Some(sigma) => (
@@ -157,15 +179,7 @@ impl PairGrid {
                     let m = mid + half * t;
                     let (x, xp) = (m + 0.5 * s, m - 0.5 * s);
                     let weight = spectral.weight(x) * spectral.weight(xp);
-                    if weight == 0.0 {
-                        continue;
-                    }
-                    let (oa, ob) = (spectral.omega(x), spectral.omega(xp));
-                    let a = oa * ob / (oa + ob);
-                    grid.f.push(2.0 * ws * half * wt * weight * a);
-                    grid.a.push(a);
-                    grid.c.push((oa * x + ob * xp) / (oa + ob));
-                    grid.a_min = grid.a_min.min(a);
+                    grid.push_pair(2.0 * ws * half * wt * weight, x, xp, &spectral);
                 }
             }
         }
@@ -183,6 +197,19 @@ impl PairGrid {
             grid.reduced = Some((a, r0, r1));
         }
         grid
+    }
+
+    /// Records the pair (x, x') of quadrature weight × spectral weights `weight`.
+    fn push_pair(&mut self, weight: f64, x: f64, xp: f64, spectral: &Spectral) {
+        if weight == 0.0 || x <= 0.0 || xp <= 0.0 {
+            return;
+        }
+        let (oa, ob) = (spectral.omega(x), spectral.omega(xp));
+        let a = oa * ob / (oa + ob);
+        self.f.push(weight * a);
+        self.a.push(a);
+        self.c.push((oa * x + ob * xp) / (oa + ob));
+        self.a_min = self.a_min.min(a);
     }
 
     /// (∫|K|² d²w in sr², centroid of w·û0 in units of |u0|) at |u0|² = `u02`.

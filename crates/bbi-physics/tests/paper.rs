@@ -117,6 +117,38 @@ fn power_integral_is_half_the_effective_beam() {
     }
 }
 
+/// Asserts the evaluator's ∫|K|² (relative `tolerance`) and centroid shift (`tolerance`·ℓ)
+/// against a Simpson grid of `n`² points over ±(`reach`·|u0| + 9σ_beam) along u0.
+fn assert_window_matches(
+    inst: &Instrument,
+    model: KernelModel,
+    ell: f64,
+    reach: f64,
+    n: usize,
+    tolerance: f64,
+) {
+    let evaluator = EllEvaluator::new(inst, model).unwrap();
+    let kernel = |w: [f64; 2]| match model {
+        KernelModel::Approximate => beta_numerical(&inst.beam, &inst.bandpass, u0(ell), w),
+        KernelModel::Refined => beta_refined(inst, u0(ell), w),
+    };
+    let sigma = 1.0 / (2.0 * PI * inst.beam.omega_sr).sqrt();
+    let along = reach * ell / (2.0 * PI) + 9.0 * sigma;
+    let (power, moment) = window_moments(&kernel, ell, along, 9.0 * sigma, n);
+    let expected_power = evaluator.power_integral(ell).unwrap();
+    let label = format!("{:?} {model:?} ℓ={ell}", inst.bandpass);
+    assert!(
+        (power / expected_power - 1.0).abs() < tolerance,
+        "{label}: {power} vs {expected_power}"
+    );
+    let shift = 2.0 * PI * moment / power - ell;
+    let expected_shift = evaluator.kernel_at(ell).unwrap().ell_centroid_shift;
+    assert!(
+        (shift - expected_shift).abs() < tolerance * ell,
+        "{label}: shift {shift} vs {expected_shift}"
+    );
+}
+
 #[test]
 fn pair_sum_power_and_centroid_match_a_direct_window_integral() {
     // The evaluator's exact-in-w pair sums against Simpson grids of the numerical kernels:
@@ -129,30 +161,13 @@ fn pair_sum_power_and_centroid_match_a_direct_window_integral() {
         (Bandpass::top_hat(0.25).unwrap(), KernelModel::Refined),
     ];
     for (band, model) in cases {
-        let inst = instrument(band.clone(), true);
-        let evaluator = EllEvaluator::new(&inst, model).unwrap();
         for ell in [60.0, 200.0] {
-            let kernel = |w: [f64; 2]| match model {
-                KernelModel::Approximate => beta_numerical(&inst.beam, &band, u0(ell), w),
-                KernelModel::Refined => beta_refined(&inst, u0(ell), w),
-            };
-            let sigma = 1.0 / (2.0 * PI * inst.beam.omega_sr).sqrt();
-            let u = ell / (2.0 * PI);
-            let along = 0.2 * u + 9.0 * sigma;
-            let (power, moment) = window_moments(&kernel, ell, along, 9.0 * sigma, 160);
-            let expected_power = evaluator.power_integral(ell).unwrap();
-            assert!(
-                (power / expected_power - 1.0).abs() < 1e-9,
-                "{band:?} {model:?} ℓ={ell}: {power} vs {expected_power}"
-            );
-            let shift = 2.0 * PI * moment / power - ell;
-            let expected_shift = evaluator.kernel_at(ell).unwrap().ell_centroid_shift;
-            assert!(
-                (shift - expected_shift).abs() < 1e-9 * ell,
-                "{band:?} {model:?} ℓ={ell}: shift {shift} vs {expected_shift}"
-            );
+            assert_window_matches(&instrument(band.clone(), true), model, ell, 0.2, 160, 1e-9);
         }
     }
+    // ℓ = 1000: the pair ridge is 6× narrower than the band; a wider grid, coarser check.
+    let gaussian = instrument(Bandpass::gaussian(0.2).unwrap(), true);
+    assert_window_matches(&gaussian, KernelModel::Refined, 1000.0, 0.45, 120, 1e-8);
 }
 
 #[test]
@@ -424,17 +439,33 @@ fn bandwidth_conventions_convert_both_ways() {
 
 #[test]
 fn quadrature_rules_integrate_the_band_moments() {
-    // Gaussian, 6σ cut: mean 1 exactly (symmetry), variance s² to the cut's 1e-7.
+    // Gaussian: Gauss–Hermite, exact moments (variance s², fourth moment 3s⁴) from n = 3.
     let band = Bandpass::gaussian(0.2).unwrap();
     let s = band.sigma_x().unwrap();
-    let rule = band.quadrature(40);
-    assert_eq!(rule.len(), 40);
+    let moment = |rule: &[(f64, f64)], k: i32| {
+        rule.iter()
+            .map(|&(x, w)| w * (x - 1.0).powi(k))
+            .sum::<f64>()
+    };
+    for n in [3, 8, 40] {
+        let rule = band.quadrature(n);
+        assert_eq!(rule.len(), n);
+        assert!((moment(&rule, 0) - 1.0).abs() < 1e-14);
+        assert!(moment(&rule, 1).abs() < 1e-15);
+        assert!((moment(&rule, 2) / (s * s) - 1.0).abs() < 1e-13, "n={n}");
+        assert!(
+            (moment(&rule, 4) / (3.0 * s.powi(4)) - 1.0).abs() < 1e-12,
+            "n={n}"
+        );
+    }
+    // A wide band would put Hermite nodes at ν ≤ 0: Gauss–Legendre on ±6σ, clipped.
+    let wide = Bandpass::gaussian(1.2).unwrap();
+    let rule = wide.quadrature(30);
+    assert_eq!(rule.len(), 30);
+    assert!(rule.iter().all(|&(x, w)| x > 0.0 && w > 0.0));
+    assert!((moment(&rule, 0) - 1.0).abs() < 1e-14);
     let moment =
         |rule: &[(f64, f64)], k: i32| rule.iter().map(|&(x, w)| w * x.powi(k)).sum::<f64>();
-    assert!((moment(&rule, 0) - 1.0).abs() < 1e-14);
-    assert!((moment(&rule, 1) - 1.0).abs() < 1e-14);
-    let variance = moment(&rule, 2) - 1.0;
-    assert!((variance / (s * s) - 1.0).abs() < 1e-6, "{variance}");
     // Top-hat, 5 nodes: exact up to degree 9, ∫x^k dx/b.
     let top = Bandpass::top_hat(0.4).unwrap().quadrature(5);
     for k in 0..=9 {

@@ -105,6 +105,8 @@ pub struct Table {
     pub columns: Vec<String>,
     /// Body rows, each as long as `columns`.
     pub rows: Vec<Vec<String>>,
+    /// Shown collapsed in HTML (secondary detail such as the fixed parameters).
+    pub collapsed: bool,
 }
 
 impl Table {
@@ -114,6 +116,7 @@ impl Table {
             caption: caption.into(),
             columns: columns.iter().map(ToString::to_string).collect(),
             rows: Vec::new(),
+            collapsed: false,
         }
     }
 }

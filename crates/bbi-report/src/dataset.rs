@@ -45,6 +45,9 @@ pub struct Dataset {
     pub metadata: Vec<(String, String)>,
     /// Distinct `bbi.spec_hash` values over the parts (more than one means mixed sweeps).
     pub spec_hashes: Vec<String>,
+    /// Latest modification time of the parts' `points.parquet`, in s since the Unix epoch
+    /// (the tables hold no timestamps, so that reruns are byte-identical).
+    pub written_at: Option<u64>,
 }
 
 impl Dataset {
@@ -64,8 +67,16 @@ impl Dataset {
         }
         let mut metadata = Vec::new();
         let mut spec_hashes: Vec<String> = Vec::new();
+        let mut written_at = None;
         for (i, part) in parts.iter().enumerate() {
-            let kv = read_key_value_metadata(&part.join(TableKind::Points.file_name()))?;
+            let points = part.join(TableKind::Points.file_name());
+            let modified = std::fs::metadata(&points)
+                .and_then(|m| m.modified())
+                .ok()
+                .and_then(|t| t.duration_since(std::time::UNIX_EPOCH).ok())
+                .map(|d| d.as_secs());
+            written_at = written_at.max(modified);
+            let kv = read_key_value_metadata(&points)?;
             if let Some((_, hash)) = kv.iter().find(|(k, _)| k == c::META_SPEC_HASH)
                 && !spec_hashes.contains(hash)
             {
@@ -80,6 +91,7 @@ impl Dataset {
             parts,
             metadata,
             spec_hashes,
+            written_at,
         })
     }
 
@@ -126,6 +138,13 @@ impl Dataset {
             concat(scans, UnionArgs::default()).map_err(|source| self.table_error(table, source))?
         };
         Ok(Some(lf))
+    }
+
+    /// Lazy scan of `points.parquet`, which every dataset has ([`Dataset::open`] checks).
+    pub fn points(&self) -> Result<LazyFrame> {
+        Ok(self
+            .scan(TableKind::Points)?
+            .expect("Dataset::open found points.parquet in every part"))
     }
 
     /// Runs a query and wraps its error with the table's file names.

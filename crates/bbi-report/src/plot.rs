@@ -447,8 +447,10 @@ fn draw_legend(
     plot: &Plot,
 ) -> std::result::Result<(), String> {
     let e = |e: &dyn std::fmt::Display| e.to_string();
-    let row = 21;
     let top = 44;
+    // Rows tighten so that long legends still fit the figure's height.
+    let entries = legend_entries(plot).count().max(1) as i32;
+    let row = ((HEIGHT as i32 - top - 12) / entries).clamp(13, 21);
     let text = TextStyle::from((FONT, 13).into_font())
         .color(&RGBColor(40, 40, 40))
         .pos(Pos::new(HPos::Left, VPos::Center));

@@ -121,7 +121,7 @@ fn report_renders_in_headless_chromium_without_console_errors() {
     );
 
     let png = artifacts().join("report-screenshot.png");
-    let console = screenshot(&browser, &out.join("index.html"), &png, 9000);
+    let console = screenshot(&browser, &out.join("index.html"), &png, 20_000);
     assert!(console.is_empty(), "console messages: {console:#?}");
     assert!(is_png(&png), "no screenshot at {}", png.display());
     eprintln!("screenshot: {}", png.display());

@@ -30,6 +30,41 @@ fn resource_references(html: &str) -> Vec<String> {
     refs
 }
 
+/// Checks that every element is closed in order (void and self-closing ones excepted):
+/// the page parses as a tree. Returns the number of elements.
+fn check_well_formed(html: &str) -> usize {
+    const VOID: [&str; 6] = ["meta", "br", "hr", "img", "input", "link"];
+    let mut stack: Vec<String> = Vec::new();
+    let mut count = 0;
+    let mut rest = html;
+    while let Some(i) = rest.find('<') {
+        rest = &rest[i + 1..];
+        let end = rest.find('>').expect("unterminated tag");
+        let tag = &rest[..end];
+        rest = &rest[end + 1..];
+        if tag.starts_with('!') {
+            continue; // doctype
+        }
+        if let Some(name) = tag.strip_prefix('/') {
+            let open = stack
+                .pop()
+                .unwrap_or_else(|| panic!("</{name}> closes nothing"));
+            assert_eq!(open, name.trim(), "</{name}> closes <{open}>");
+            continue;
+        }
+        let name: String = tag
+            .chars()
+            .take_while(|c| c.is_ascii_alphanumeric() || *c == '-')
+            .collect();
+        count += 1;
+        if !(tag.ends_with('/') || VOID.contains(&name.as_str())) {
+            stack.push(name);
+        }
+    }
+    assert!(stack.is_empty(), "unclosed: {stack:?}");
+    count
+}
+
 #[test]
 fn fixture_html_is_complete_and_self_contained() {
     let dir = write_fixture(&tmp("html"), 1, ALL);
@@ -47,6 +82,7 @@ fn fixture_html_is_complete_and_self_contained() {
     assert!(written.iter().any(|p| p.ends_with("index.html")));
     assert!(written.iter().any(|p| p.ends_with("report.md")));
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(check_well_formed(&html) > 1000);
 
     // The seven sections, in order, each with its heading.
     let ids = [
@@ -272,4 +308,30 @@ fn markdown_snapshot() {
     // The fixture lives under the target dir, whose absolute path differs between machines.
     let md = md.replace(&dir.display().to_string(), "[FIXTURE]");
     insta::assert_snapshot!("fixture_report_md", md);
+}
+
+#[test]
+fn templates_folder_overrides_the_embedded_templates() {
+    let dir = write_fixture(&tmp("templates"), 1, ALL);
+    let (ctx, _) = report_of(&dir);
+    let custom = tmp("custom-templates");
+    std::fs::create_dir_all(&custom).unwrap();
+    std::fs::write(
+        custom.join("report.md"),
+        "Custom: {{ ctx.sweep_name }} has {{ ctx.sections | length }} sections\n",
+    )
+    .unwrap();
+    let md = Templates::from_dir(&custom)
+        .unwrap()
+        .markdown(&ctx)
+        .unwrap();
+    assert_eq!(md, "Custom: fixture has 7 sections\n");
+    // The files it does not override come from the embedded set.
+    let html = Templates::from_dir(&custom).unwrap().html(&ctx, &[]);
+    assert!(html.is_err(), "the embedded page needs every figure's SVG");
+    let err = Templates::from_dir(&custom.join("nope"))
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(err.contains("nope"), "{err}");
 }

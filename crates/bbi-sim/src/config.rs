@@ -75,7 +75,9 @@ pub struct McConfig {
     pub n_freq: usize,
     /// Number of CMB sky realizations.
     pub n_maps: usize,
-    /// Photon-noise NET in μK√s per bolometer sample; `None` = noise-free.
+    /// Photon-noise NET of the bolometer in μK√s; `None` = noise-free. Each sample gets
+    /// Gaussian noise σ_s = √N_h · NET · Ω / √t_s (μK·sr), so that a coherent class's
+    /// visibility has σ_V = √N_h NET Ω / (N_eq √(N_d t_s)), paper eq. sigmavbi.
     pub net_uk_sqrt_s: Option<f64>,
     /// Integration time per sample in s (with `net_uk_sqrt_s`).
     pub sample_time_s: f64,
@@ -355,7 +357,7 @@ pub struct ClassRow {
     pub cl_rec: [f64; 3],
 }
 
-/// Output of [`run`].
+/// Output of [`run`](crate::run).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct McResult {
     /// Scalars.

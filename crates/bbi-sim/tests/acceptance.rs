@@ -447,28 +447,14 @@ fn bad_configurations_are_rejected_before_any_work() {
     reason = "prints the numbers quoted in the report"
 )]
 fn paper_configurations_full_size() {
-    let cases = [
-        (
-            "constant, monochromatic",
-            paper(PhaseLaw::Constant, 1, None, 100),
-        ),
-        (
-            "linear, monochromatic",
-            paper(PhaseLaw::Linear, 1, None, 100),
-        ),
-        (
-            "linear, extended n=5",
-            paper(PhaseLaw::Linear, 5, None, 100),
-        ),
-        (
-            "linear, full n=5",
-            paper(PhaseLaw::Linear, 5, Some(Reconstruction::Full), 100),
-        ),
-    ];
-    for (name, config) in cases {
-        let s = run(&config).unwrap().summary;
+    let summary = |law: PhaseLaw, n: usize, reconstruction: Option<Reconstruction>| {
+        let s = run(&paper(law.clone(), n, reconstruction, 100))
+            .unwrap()
+            .summary;
         println!(
-            "{name}: unknowns {} N_d {} cond {:.3e} leakage {:.3e} rel_err TT {:.4} EE {:.4} BB {:.4} (expected {:.4}) vis err I {:.2e} pol {:.2e} pol bias {:.3} in {:.2} s",
+            "{law:?} n_vsb={n} {reconstruction:?}: unknowns {} N_d {} cond {:.3e} leakage {:.3e} \
+             rel_err TT {:.4} EE {:.4} BB {:.4} (expected {:.4}) vis err I {:.2e} pol {:.2e} \
+             pol bias {:.3} in {:.2} s",
             s.n_unknowns,
             s.n_samples,
             s.condition_number,
@@ -482,20 +468,72 @@ fn paper_configurations_full_size() {
             s.pol_power_bias,
             s.elapsed_s
         );
-        let ext = (2..=5).map(|n| {
-            run(&McConfig {
-                n_maps: 4,
-                ..paper(PhaseLaw::Linear, n, None, 4)
+        s
+    };
+    let constant = summary(PhaseLaw::Constant, 1, None);
+    assert!(constant.vis_rel_err_i < 1e-10 && constant.vis_rel_err_pol < 1e-10);
+    assert!(constant.rel_err_tt < 2.0 * constant.rel_err_expected);
+    assert!(constant.rel_err_ee < 2.0 * constant.rel_err_expected);
+    let mono = summary(PhaseLaw::Linear, 1, None);
+    assert!(mono.rel_err_ee > 10.0 * mono.rel_err_tt && mono.pol_power_bias > 10.0);
+    let extended = summary(PhaseLaw::Linear, 5, None);
+    assert!(extended.rel_err_ee < 2.0 * extended.rel_err_expected);
+    let full = summary(PhaseLaw::Linear, 5, Some(Reconstruction::Full));
+    assert!(full.leakage < 1e-3 && full.vis_rel_err_pol < extended.vis_rel_err_pol);
+    let leakage: Vec<f64> = (1..=5)
+        .map(|n| summary(PhaseLaw::Linear, n, Some(Reconstruction::Extended)).leakage)
+        .collect();
+    println!("extended leakage for n_vsb = 1..5: {leakage:?}");
+    assert!(leakage.windows(2).all(|w| w[1] < w[0]));
+}
+
+/// Paper §3.2: with nearly orthogonal sub-band columns (delay lines spanning several
+/// turns) the recombined broadband I noise grows as √n_vsb; inside one turn the
+/// sub-bands are ill-conditioned. Prints the numbers quoted in the report.
+#[test]
+#[ignore = "measurement; run in release"]
+#[allow(
+    clippy::print_stdout,
+    reason = "prints the numbers quoted in the report"
+)]
+fn subband_noise_scaling() {
+    for turns in [1.0, 4.3, 9.7] {
+        let sigma: Vec<(f64, f64)> = (1..=5)
+            .map(|n| {
+                let config = McConfig {
+                    phase_law: PhaseLaw::Linear,
+                    n_subbands: n,
+                    reconstruction: Some(Reconstruction::Extended),
+                    phase_range_turns: turns,
+                    net_uk_sqrt_s: Some(300.0),
+                    n_maps: 2,
+                    ..McConfig::default()
+                };
+                let s = run(&config).unwrap().summary;
+                (s.sigma_vis_uk_sr, s.condition_number)
             })
-            .unwrap()
-            .summary
-            .leakage
-        });
-        if name.starts_with("linear, extended") {
-            println!(
-                "  extended leakage for n_vsb = 2..5: {:?}",
-                ext.collect::<Vec<_>>()
-            );
+            .collect();
+        let ratios: Vec<String> = sigma
+            .iter()
+            .enumerate()
+            .map(|(i, (s, c))| {
+                format!(
+                    "n={} σ/σ1={:.3} (√n={:.3}) cond={c:.2e}",
+                    i + 1,
+                    s / sigma[0].0,
+                    ((i + 1) as f64).sqrt()
+                )
+            })
+            .collect();
+        println!("{turns} turns: {}", ratios.join("; "));
+        if turns == 1.0 {
+            assert!(sigma[4].1 > 1e5, "one turn: ill-conditioned sub-bands");
+        } else if turns > 9.0 {
+            // Nearly orthogonal columns: well conditioned, noise rising towards √n.
+            for (i, w) in sigma.windows(2).enumerate() {
+                assert!(w[1].0 > w[0].0 && w[1].1 < 100.0, "n = {}", i + 2);
+                assert!(w[1].0 / sigma[0].0 <= ((i + 2) as f64).sqrt());
+            }
         }
     }
 }

@@ -217,3 +217,17 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, SweepError>
         failures: failed,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::ranges;
+
+    #[test]
+    fn ranges_compress_runs() {
+        assert_eq!(ranges(&[1, 2, 3, 5, 7, 8]), "1-3, 5, 7-8");
+        assert_eq!(ranges(&[4]), "4");
+        let many: Vec<u64> = (0..100).map(|i| 3 * i).collect();
+        let s = ranges(&many);
+        assert!(s.ends_with("... (80 more ranges)"), "{s}");
+    }
+}

@@ -198,7 +198,7 @@ impl DefaultValue {
     }
 }
 
-/// Which stage reads a parameter (documentation and cost model only: every parameter
+/// Which stage reads a parameter (documentation only: every parameter
 /// is a column of `points.parquet` whatever the stages).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Stage {

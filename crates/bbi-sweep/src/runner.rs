@@ -257,7 +257,10 @@ pub fn validate_points(spec: &Spec, shard: Option<Shard>) -> Result<(), SpecErro
             other => other,
         };
         if seen.insert((param.to_owned(), message.clone())) && errors.len() < MAX_ERRORS {
-            let msg = format!("point {id} ({}): {message}", describe(spec, &grid.point(id)));
+            let msg = format!(
+                "point {id} ({}): {message}",
+                describe(spec, &grid.point(id))
+            );
             errors.push(spec.location_of(param).error(msg));
         }
     }
@@ -274,7 +277,10 @@ fn chunks(spec: &Spec, grid: &Grid, ids: &[u64]) -> Vec<Vec<u64>> {
     const CHUNK_COST_S: f64 = 2.0;
     if !spec.runs_mc() {
         // Analytic points cost about the same: no need to build them to cost them.
-        return ids.chunks(spec.row_group_points).map(<[u64]>::to_vec).collect();
+        return ids
+            .chunks(spec.row_group_points)
+            .map(<[u64]>::to_vec)
+            .collect();
     }
     let mut out = Vec::new();
     let mut cur = Vec::new();
@@ -420,41 +426,31 @@ pub fn run_sweep(spec: &Spec, opts: &RunOptions<'_>) -> Result<RunSummary, Sweep
         })?;
     let n_run = n_run.into_inner();
     done_batches.extend(new_parts.into_inner().expect("no panics hold the lock"));
-    let all_failures = || {
-        let mut f: Vec<(u64, String)> = done_batches.iter().flat_map(|t| failures(&t[0])).collect();
-        f.sort_by_key(|x| x.0);
-        f
-    };
-    let complete = n_resumed + n_run == planned.len() as u64;
-    if !complete {
-        return Ok(RunSummary {
-            n_points: planned.len() as u64,
-            n_resumed,
-            n_run,
-            failures: all_failures(),
-            interrupted: true,
-            elapsed_s: start.elapsed().as_secs_f64(),
-        });
-    }
-    if let Some(o) = opts.observer {
-        o.writing();
-    }
-    if n_run > 0 || from_parts {
-        let mut inputs: BTreeMap<Table, Vec<RecordBatch>> = BTreeMap::new();
-        for tables in &done_batches {
-            for (t, b) in Table::ALL.iter().zip(tables) {
-                inputs.entry(*t).or_default().push(b.clone());
-            }
+    let interrupted = n_resumed + n_run < planned.len() as u64;
+    if !interrupted {
+        if let Some(o) = opts.observer {
+            o.writing();
         }
-        write_tables(out, spec, &opts.provenance, &inputs)?;
+        if n_run > 0 || from_parts {
+            let mut inputs: BTreeMap<Table, Vec<RecordBatch>> = BTreeMap::new();
+            for tables in &done_batches {
+                for (t, b) in Table::ALL.iter().zip(tables) {
+                    inputs.entry(*t).or_default().push(b.clone());
+                }
+            }
+            write_tables(out, spec, &opts.provenance, &inputs)?;
+        }
+        remove_parts(out)?;
     }
-    remove_parts(out)?;
+    let mut failed: Vec<(u64, String)> =
+        done_batches.iter().flat_map(|t| failures(&t[0])).collect();
+    failed.sort_by_key(|x| x.0);
     Ok(RunSummary {
         n_points: planned.len() as u64,
         n_resumed,
         n_run,
-        failures: all_failures(),
-        interrupted: false,
+        failures: failed,
+        interrupted,
         elapsed_s: start.elapsed().as_secs_f64(),
     })
 }

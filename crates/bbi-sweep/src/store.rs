@@ -384,25 +384,57 @@ fn writer_properties(table: Table, kv: Vec<KeyValue>) -> WriterProperties {
     b.build()
 }
 
+/// Writes one row group per batch, encoding every (row group, column) chunk in
+/// parallel on rayon, then appending them in order (the bytes do not depend on the
+/// thread count).
 fn write_parquet(
     path: &Path,
     table: Table,
     groups: &[RecordBatch],
     props: WriterProperties,
 ) -> Result<(), SweepError> {
+    use parquet::arrow::arrow_writer::{ArrowColumnChunk, compute_leaves};
+    use rayon::prelude::*;
     let tmp = path.with_extension("parquet.tmp");
+    let fmt = |e: parquet::errors::ParquetError| SweepError::format(&tmp, e);
     let file = File::create(&tmp).map_err(|e| SweepError::io(&tmp, e))?;
-    let mut w = ArrowWriter::try_new(
+    let schema = table.schema();
+    let (mut writer, factory) = ArrowWriter::try_new(
         BufWriter::with_capacity(1 << 20, file),
-        table.schema(),
+        schema.clone(),
         Some(props),
     )
-    .map_err(|e| SweepError::format(&tmp, e))?;
-    for g in groups {
-        w.write(g).map_err(|e| SweepError::format(&tmp, e))?;
-        w.flush().map_err(|e| SweepError::format(&tmp, e))?;
+    .and_then(ArrowWriter::into_serialized_writer)
+    .map_err(fmt)?;
+    let mut jobs = Vec::new();
+    for (k, g) in groups.iter().enumerate() {
+        let writers = factory.create_column_writers(k).map_err(fmt)?;
+        let mut writers = writers.into_iter();
+        for (field, array) in schema.fields().iter().zip(g.columns()) {
+            for leaf in compute_leaves(field, array).map_err(fmt)? {
+                let w = writers.next().expect("one writer per leaf column");
+                jobs.push((k, w, leaf));
+            }
+        }
     }
-    w.close().map_err(|e| SweepError::format(&tmp, e))?;
+    let chunks: Vec<(usize, ArrowColumnChunk)> = jobs
+        .into_par_iter()
+        .with_max_len(1)
+        .map(|(k, mut w, leaf)| {
+            w.write(&leaf)?;
+            Ok((k, w.close()?))
+        })
+        .collect::<Result<_, parquet::errors::ParquetError>>()
+        .map_err(fmt)?;
+    let mut chunks = chunks.into_iter().peekable();
+    for k in 0..groups.len() {
+        let mut rg = writer.next_row_group().map_err(fmt)?;
+        while let Some((_, chunk)) = chunks.next_if(|(kk, _)| *kk == k) {
+            chunk.append_to_row_group(&mut rg).map_err(fmt)?;
+        }
+        rg.close().map_err(fmt)?;
+    }
+    writer.close().map_err(fmt)?;
     fs::rename(&tmp, path).map_err(|e| SweepError::io(path, e))
 }
 

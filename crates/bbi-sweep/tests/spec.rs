@@ -258,3 +258,45 @@ where = { phase_law = ["linear"], n_subbands = [1, 5] }
         "{e}"
     );
 }
+
+#[test]
+fn the_documented_example_parses() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/sweeps.md");
+    let doc = std::fs::read_to_string(path).unwrap();
+    let block = doc
+        .split("```toml\n")
+        .nth(1)
+        .unwrap()
+        .split("```")
+        .next()
+        .unwrap();
+    let spec = Spec::parse(block, "docs/sweeps.md").unwrap();
+    assert_eq!(spec.n_points(), 3 * 3 * 3 * 2);
+    let e = bbi_sweep::estimate(&spec, None);
+    // bandwidth 0.2 at ν0 = 90 (3 FWHM × 2 zip rows) + bandwidth 0.3 at 30 and 270 GHz.
+    assert_eq!(e.n_mc_points, 6 + 12);
+    assert_eq!(e.n_kernel_rows, 54 * 3 * 41 * 3);
+}
+
+#[test]
+fn shipped_sweeps_parse() {
+    for name in ["smoke", "default", "paper"] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join(format!("../../sweeps/{name}.toml"));
+        let spec = Spec::load(&path).unwrap();
+        assert_eq!(spec.name, name);
+        bbi_sweep::validate_points(&spec, None).unwrap();
+    }
+}
+
+#[test]
+fn oversized_grid_is_refused() {
+    let text = "name = \"big\"\nell = [100]\n[axes]\nbandwidth = { linspace = [0.01, 1.0, 101] }\n\
+                fwhm_deg = { linspace = [5, 25, 101] }\nnu0_ghz = { linspace = [30, 300, 101] }\n\
+                t_cmb_k = { linspace = [2, 3, 101] }\n";
+    let e = err(text);
+    assert!(
+        e.contains("the grid has 104060401 points, more than the limit 100000000"),
+        "{e}"
+    );
+}

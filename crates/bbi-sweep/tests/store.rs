@@ -105,21 +105,26 @@ impl Observer for StopAfter<'_> {
     }
 }
 
+/// Runs `spec` on one thread into `out`, cancelling after `n` points.
+fn interrupted_run(spec: &Spec, out: &Path, n: usize) -> RunSummary {
+    let flag = AtomicBool::new(false);
+    let stop = StopAfter {
+        n,
+        seen: AtomicUsize::new(0),
+        flag: &flag,
+    };
+    let mut o = opts(out, false, None);
+    o.cancel = Some(&flag);
+    o.observer = Some(&stop);
+    run_with(1, spec, &o).unwrap()
+}
+
 #[test]
 fn interrupted_run_resumes_to_the_same_dataset() {
     let spec = smoke();
     let (reference, out) = (tmp("ref"), tmp("resume"));
     run_with(2, &spec, &opts(&reference, false, None)).unwrap();
-    let flag = AtomicBool::new(false);
-    let stop = StopAfter {
-        n: 13,
-        seen: AtomicUsize::new(0),
-        flag: &flag,
-    };
-    let mut o = opts(&out, false, None);
-    o.cancel = Some(&flag);
-    o.observer = Some(&stop);
-    let first = run_with(1, &spec, &o).unwrap();
+    let first = interrupted_run(&spec, &out, 13);
     assert!(first.interrupted);
     assert_eq!(first.n_run, 13);
     // Completed batches are on disk, no final table was written.
@@ -139,16 +144,7 @@ fn interrupted_run_resumes_to_the_same_dataset() {
 fn resume_refuses_a_changed_spec() {
     let spec = smoke();
     let out = tmp("changed");
-    let flag = AtomicBool::new(false);
-    let stop = StopAfter {
-        n: 3,
-        seen: AtomicUsize::new(0),
-        flag: &flag,
-    };
-    let mut o = opts(&out, false, None);
-    o.cancel = Some(&flag);
-    o.observer = Some(&stop);
-    assert!(run_with(1, &spec, &o).unwrap().interrupted);
+    assert!(interrupted_run(&spec, &out, 3).interrupted);
     let mut changed = spec.clone();
     changed.seed += 1;
     let err = run_with(1, &changed, &opts(&out, true, None)).unwrap_err();

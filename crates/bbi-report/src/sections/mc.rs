@@ -11,6 +11,9 @@ use crate::error::Result;
 use crate::format::sig;
 use crate::plot::{Axis, Band, Plot, Series, Stroke, palette};
 
+/// A bin this many expected σ off is a bias, not sample variance (p ≈ 6e-5 per bin).
+const OUTLIER_SIGMA: f64 = 4.0;
+
 pub(crate) fn section(b: &mut Builder) -> Result<Section> {
     const TITLE: &str = "Monte-Carlo validation";
     let axes: Vec<String> = b.axes().map(|p| p.name.clone()).collect();
@@ -101,6 +104,7 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
             Axis::linear("multipole ℓ"),
             Axis::linear("(Ĉ_ℓ − C_ℓ) / C_ℓ"),
         );
+        let mut biased = Vec::new();
         for (k, (name, idx)) in spectra.iter().enumerate() {
             let color = palette(k);
             cls.series.push(Series::line(
@@ -130,8 +134,8 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
             let ratios: Vec<f64> = idx.iter().map(|&i| rel[i].abs() / expected[i]).collect();
             let max = ratios.iter().copied().fold(0.0, f64::max);
             let within = ratios.iter().filter(|r| **r <= 2.0).count();
-            if (within as f64) < 0.9 * ratios.len() as f64 {
-                flagged.push(format!("point {pid} {rec} {name}"));
+            if max > OUTLIER_SIGMA {
+                biased.push(name.clone());
             }
             summary.rows.push(vec![
                 pid.clone(),
@@ -141,6 +145,9 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
                 sig(max, 3),
                 format!("{within}/{}", ratios.len()),
             ]);
+        }
+        if !biased.is_empty() {
+            flagged.push(format!("point {pid} ({rec}: {})", biased.join(", ")));
         }
         // σ per ℓ: the expected scatter of the first spectrum (1/√N_maps, the same for all).
         let sigma: Vec<(f64, f64)> = spectra
@@ -189,12 +196,16 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
          green band (1σ, set by the finite number of simulated skies) and leave the yellow band \
          (2σ) rarely. {}",
         if flagged.is_empty() {
-            "All runs here stay within 2σ in at least 90% of the ℓ bins.".to_string()
+            format!(
+                "No run has an ℓ bin more than {OUTLIER_SIGMA}σ off: the reconstructions are \
+                 consistent with sample variance."
+            )
         } else {
             format!(
-                "Runs with more than 10% of ℓ bins outside 2σ (a bias, typically polarization \
-                 contaminated by intensity): {}.",
-                flagged.join(", ")
+                "Spectra with an ℓ bin more than {OUTLIER_SIGMA}σ off, beyond what sample \
+                 variance explains (a bias, typically polarization contaminated by intensity): \
+                 {}.",
+                flagged.join("; ")
             )
         }
     );

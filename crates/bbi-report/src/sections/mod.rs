@@ -159,10 +159,7 @@ impl<'a> Builder<'a> {
 
     /// Completed points.
     pub fn ok_points(&self) -> Result<LazyFrame> {
-        let points = self
-            .ds
-            .scan(TableKind::Points)?
-            .expect("Dataset::open found points.parquet");
+        let points = self.ds.points()?;
         Ok(points.filter(col(c::STATUS).cast(DataType::String).eq(lit(c::STATUS_OK))))
     }
 
@@ -300,9 +297,7 @@ fn spec_name(spec: &str) -> Option<String> {
 
 /// The distinct values of every parameter column of the points table.
 fn read_grid(ds: &Dataset) -> Result<Vec<GridParam>> {
-    let points = ds
-        .scan(TableKind::Points)?
-        .expect("Dataset::open found points.parquet");
+    let points = ds.points()?;
     let schema = points
         .clone()
         .collect_schema()
@@ -399,6 +394,7 @@ fn wide_table(plot: &Plot) -> Table {
         caption: format!("Numbers plotted in “{}”", plot.title),
         columns,
         rows,
+        collapsed: false,
     }
 }
 

@@ -6,6 +6,7 @@ use crate::context::{Code, Fact, Section, Table};
 use crate::dataset::{TableKind, num};
 use crate::error::Result;
 use crate::format::sig;
+use crate::options::iso8601;
 
 /// Longest metadata value shown in the table (the spec has its own block).
 const MAX_VALUE_CHARS: usize = 160;
@@ -48,6 +49,11 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
             }
         ),
     ));
+    s.facts.push(Fact::new(
+        "Tables written",
+        b.ds.written_at
+            .map_or_else(|| "unknown".to_string(), iso8601),
+    ));
     let inv = &b.opts.invocation;
     s.facts.push(Fact::new("Report command", &inv.command_line));
     s.facts
@@ -59,9 +65,7 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
 
     let df = b.collect(
         TableKind::Points,
-        b.ds.scan(TableKind::Points)?
-            .expect("Dataset::open found points.parquet")
-            .select([num(c::ELAPSED_S)]),
+        b.ds.points()?.select([num(c::ELAPSED_S)]),
     )?;
     let mut secs: Vec<f64> = b
         .f64s(TableKind::Points, &df, c::ELAPSED_S)?

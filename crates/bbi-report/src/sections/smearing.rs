@@ -126,6 +126,83 @@ pub(crate) fn optima(rows: &[NoiseRow]) -> Vec<Optimum<'_>> {
         .collect()
 }
 
+/// Whether a row is at the reference beam and band shape (or those were not swept).
+fn is_reference(b: &Builder, fwhm: f64, bandpass: &str) -> bool {
+    let at = |name: &str, v: &GridValue| b.param(name).is_none_or(|p| p.reference == *v);
+    at(c::FWHM_DEG, &GridValue::Num(fwhm)) && at(c::BANDPASS, &GridValue::Text(bandpass.into()))
+}
+
+/// The optima in words: each one when there are few, else their range and the one of
+/// the reference beam (the tables list every case).
+pub(crate) fn optima_text(b: &Builder, best: &[Optimum]) -> String {
+    let one = |o: &Optimum| {
+        format!(
+            "{} for the {}° beam with a {} band{}",
+            pct(o.row.bandwidth),
+            sig(o.row.fwhm, 3),
+            o.row.bandpass,
+            if o.at_edge {
+                " (edge of the swept range)"
+            } else {
+                ""
+            }
+        )
+    };
+    if best.len() <= 4 {
+        return best.iter().map(one).collect::<Vec<_>>().join(", ");
+    }
+    let (lo, hi) = best
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), o| {
+            (lo.min(o.row.bandwidth), hi.max(o.row.bandwidth))
+        });
+    let reference = best
+        .iter()
+        .find(|o| is_reference(b, o.row.fwhm, &o.row.bandpass))
+        .map_or_else(String::new, |o| format!("; it is {}", one(o)));
+    format!(
+        "a bandwidth between {} and {} depending on the beam and band shape (every case in \
+         the summary table){reference}",
+        pct(lo),
+        pct(hi)
+    )
+}
+
+/// Most beams drawn in the trade-off figure (the summary table lists every one).
+const MAX_BEAMS: usize = 5;
+
+/// The beams drawn in the trade-off figure: all when few, else `MAX_BEAMS` spread evenly
+/// over the swept values, the reference beam always among them.
+fn shown_beams(b: &Builder) -> Vec<f64> {
+    let Some(p) = b.param(c::FWHM_DEG) else {
+        return Vec::new();
+    };
+    let all: Vec<f64> = p
+        .values
+        .iter()
+        .filter_map(|v| match v {
+            GridValue::Num(x) => Some(*x),
+            GridValue::Text(_) => None,
+        })
+        .collect();
+    if all.len() <= MAX_BEAMS {
+        return all;
+    }
+    let step = (all.len() - 1) as f64 / (MAX_BEAMS - 1) as f64;
+    let mut shown: Vec<f64> = (0..MAX_BEAMS)
+        .map(|k| all[(k as f64 * step).round() as usize])
+        .collect();
+    if let GridValue::Num(r) = p.reference
+        && !shown.contains(&r)
+        && let Some(i) = (1..MAX_BEAMS - 1)
+            .min_by(|&i, &j| (shown[i] - r).abs().total_cmp(&(shown[j] - r).abs()))
+    {
+        shown[i] = r;
+        shown.sort_by(f64::total_cmp);
+    }
+    shown
+}
+
 /// K_sp of one (beam FWHM in deg, band shape).
 pub(crate) type KspRow = (f64, String, f64);
 
@@ -236,15 +313,18 @@ pub(crate) fn smearing(b: &mut Builder) -> Result<Section> {
         Axis::linear("bandwidth b = Δν/ν0"),
         Axis::linear("(0.20/b)·K_sp (relative to a 20% band)"),
     );
-    let noise_keys = noise.iter().map(|r| (r.fwhm.to_bits(), r.bandpass.clone()));
-    let bws: Vec<f64> = noise.iter().map(|r| r.bandwidth).collect();
-    let ys: Vec<f64> = noise.iter().map(NoiseRow::noise).collect();
+    let beams = shown_beams(b);
+    let drawn: Vec<&NoiseRow> = noise.iter().filter(|r| beams.contains(&r.fwhm)).collect();
+    let noise_keys = drawn.iter().map(|r| (r.fwhm.to_bits(), r.bandpass.clone()));
+    let bws: Vec<f64> = drawn.iter().map(|r| r.bandwidth).collect();
+    let ys: Vec<f64> = drawn.iter().map(|r| r.noise()).collect();
     for ((fwhm_bits, bp), pts) in group_xy(noise_keys, &bws, &ys) {
         let fwhm = f64::from_bits(fwhm_bits);
+        let rank = beams.iter().position(|x| *x == fwhm).unwrap_or(0);
         trade.series.push(
             Series::line(
                 format!("FWHM {}° {bp}", sig(fwhm, 3)),
-                value_color(b, c::FWHM_DEG, fwhm),
+                palette(rank),
                 band_stroke(b, &bp),
                 pts,
             )
@@ -257,18 +337,28 @@ pub(crate) fn smearing(b: &mut Builder) -> Result<Section> {
             INK,
             Stroke::None,
             best.iter()
+                .filter(|o| beams.contains(&o.row.fwhm))
                 .map(|o| (o.row.bandwidth, o.row.noise()))
                 .collect(),
         )
         .with_markers(6),
     );
+    let all_beams = b.param(c::FWHM_DEG).map_or(0, |p| p.values.len());
+    let beams_note = if beams.len() < all_beams {
+        format!(
+            " Showing {} of the {all_beams} beams swept; the summary table lists the optimum of each.",
+            beams.len()
+        )
+    } else {
+        String::new()
+    };
     b.add_figure(
         &mut s,
         "tradeoff",
         &trade,
         format!(
             "Paper Fig. 3 right. Wider bands lower the photon noise as 1/b but smear more (K_sp); \
-             black dots mark the minimum of each curve. {}",
+             black dots mark the minimum of each curve.{beams_note} {}",
             b.slice_text(&NOISE_FREE)
         ),
     )?;
@@ -345,28 +435,12 @@ pub(crate) fn smearing(b: &mut Builder) -> Result<Section> {
         ));
     }
     if !best.is_empty() {
-        let parts: Vec<String> = best
-            .iter()
-            .map(|o| {
-                format!(
-                    "{} for the {}° beam with a {} band{}",
-                    pct(o.row.bandwidth),
-                    sig(o.row.fwhm, 3),
-                    o.row.bandpass,
-                    if o.at_edge {
-                        " (edge of the swept range)"
-                    } else {
-                        ""
-                    }
-                )
-            })
-            .collect();
         reading.push(format!(
             "Wider bands collect more photons (noise ∝ 0.20/b) but smear more; the product \
              (0.20/b)·K_sp at ℓ = {} is lowest at {}. An optimum at the edge of the swept range \
              means the true one may lie outside it.",
             sig(ref_ell, 4),
-            parts.join(", ")
+            optima_text(b, &best)
         ));
     }
     reading.push(format!(

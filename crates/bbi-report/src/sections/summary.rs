@@ -14,9 +14,7 @@ const MAX_FAILURES: u32 = 20;
 
 pub(crate) fn section(b: &mut Builder) -> Result<Section> {
     let mut s = Section::new(1, "summary", "Summary");
-    let points =
-        b.ds.scan(TableKind::Points)?
-            .expect("Dataset::open found points.parquet");
+    let points = b.ds.points()?;
     let counts = b.collect(
         TableKind::Points,
         points
@@ -68,25 +66,39 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
         sig(b.opts.leakage_threshold, 3),
     ));
 
-    let mut grid = Table::new(
-        "Grid swept (parameters with one value were fixed)",
-        &["parameter", "unit", "values", "count"],
-    );
-    // Swept parameters first, then the fixed ones.
     let (swept, fixed): (Vec<_>, Vec<_>) = b.grid.iter().partition(|p| p.values.len() > 1);
-    for p in swept.into_iter().chain(fixed) {
-        grid.rows.push(vec![
-            p.name.clone(),
-            c::unit(&p.name).to_string(),
-            p.values
-                .iter()
-                .map(ToString::to_string)
-                .collect::<Vec<_>>()
-                .join(", "),
-            p.values.len().to_string(),
-        ]);
-    }
-    s.tables.push(grid);
+    let mut axes_table = Table::new("Grid swept", &["parameter", "unit", "values", "count"]);
+    axes_table.rows = swept
+        .iter()
+        .map(|p| {
+            vec![
+                p.name.clone(),
+                c::unit(&p.name).to_string(),
+                p.values
+                    .iter()
+                    .map(ToString::to_string)
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                p.values.len().to_string(),
+            ]
+        })
+        .collect();
+    let mut fixed_table = Table::new(
+        format!("Fixed parameters ({})", fixed.len()),
+        &["parameter", "unit", "value"],
+    );
+    fixed_table.rows = fixed
+        .iter()
+        .map(|p| {
+            vec![
+                p.name.clone(),
+                c::unit(&p.name).to_string(),
+                p.values[0].to_string(),
+            ]
+        })
+        .collect();
+    fixed_table.collapsed = true;
+    s.tables.extend([axes_table, fixed_table]);
 
     let mut reading = vec![format!(
         "This sweep evaluated {} design points, {} of which completed{}.",
@@ -112,7 +124,8 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
                 "note",
             ],
         );
-        for o in smearing::optima(&rows) {
+        let best = smearing::optima(&rows);
+        for o in &best {
             t.rows.push(vec![
                 sig(o.row.fwhm, 4),
                 o.row.bandpass.clone(),
@@ -125,16 +138,11 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
                     String::new()
                 },
             ]);
+        }
+        if !best.is_empty() {
             reading.push(format!(
-                "For the {}° beam with a {} band, the noise is lowest at a {} bandwidth{}.",
-                sig(o.row.fwhm, 3),
-                o.row.bandpass,
-                pct(o.row.bandwidth),
-                if o.at_edge {
-                    " (edge of the swept range)"
-                } else {
-                    ""
-                }
+                "The noise term (0.20/b)·K_sp at ℓ = {ell} is lowest at {}.",
+                smearing::optima_text(b, &best)
             ));
         }
         s.tables.push(t);
@@ -163,12 +171,26 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
                 sig(*k150, 4),
             ]);
         }
-        if let Some((_, bp, k100)) = at100.1.first() {
+        // The reading quotes the reference beam and band shape.
+        let reference = |name: &str| b.param(name).map(|p| p.reference.to_string());
+        let (ref_fwhm, ref_bp) = (reference(c::FWHM_DEG), reference(c::BANDPASS));
+        let pick = at100
+            .1
+            .iter()
+            .position(|(f, bp, _)| {
+                ref_fwhm.as_deref().is_none_or(|r| r == sig(*f, 6))
+                    && ref_bp.as_deref().is_none_or(|r| r == bp)
+            })
+            .unwrap_or(0);
+        if let (Some((fwhm, bp, k100)), Some((_, _, k150))) = (at100.1.get(pick), at150.1.get(pick))
+        {
             reading.push(format!(
-                "A {bw} {bp} band multiplies the noise by K_sp = {} at ℓ = {} and {} at ℓ = {}.",
+                "On the {}° beam, a {bw} {bp} band multiplies the noise by K_sp = {} at ℓ = {} \
+                 and {} at ℓ = {}.",
+                sig(*fwhm, 3),
                 sig(*k100, 3),
                 sig(at100.0, 4),
-                sig(at150.1[0].2, 3),
+                sig(*k150, 3),
                 sig(at150.0, 4)
             ));
         }

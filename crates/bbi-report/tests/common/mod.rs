@@ -126,11 +126,17 @@ fn metadata() -> Vec<(String, String)> {
 fn write(dir: &Path, name: &str, mut df: DataFrame) {
     std::fs::create_dir_all(dir).unwrap();
     let file = File::create(dir.join(name)).unwrap();
-    ParquetWriter::new(file)
+    ParquetWriter::new(file.try_clone().unwrap())
         .with_key_value_metadata(Some(KeyValueMetadata::from_static(metadata())))
         .finish(&mut df)
         .unwrap();
+    // A fixed file time, so that the report's provenance is reproducible.
+    file.set_modified(std::time::UNIX_EPOCH + std::time::Duration::from_secs(WRITTEN_AT))
+        .unwrap();
 }
+
+/// File time of the fixture tables: 2026-12-13T11:00:00Z.
+pub const WRITTEN_AT: u64 = 1_797_159_600;
 
 fn points_df(pts: &[Pt]) -> DataFrame {
     let status: Vec<&str> = pts
@@ -167,31 +173,29 @@ fn points_df(pts: &[Pt]) -> DataFrame {
 }
 
 fn ell_df(pts: &[Pt]) -> DataFrame {
-    let (mut id, mut ell, mut k1, mut om_s, mut ksp, mut ksb, mut ineff, mut shift): (
-        Vec<u64>,
-        Vec<f64>,
-        Vec<f64>,
-        Vec<f64>,
-        Vec<f64>,
-        Vec<f64>,
-        Vec<f64>,
-        Vec<f64>,
-    ) = Default::default();
+    let mut id = Vec::new();
+    let mut cols: [Vec<f64>; 7] = Default::default();
     for p in pts.iter().filter(|p| p.ok()) {
         for &l in &ELLS {
             let k = kappa1(p.bandpass, p.bandwidth, p.fwhm, l);
             let n = p.n_subbands as f64;
             let sb = n * (1.0 + (k * k - 1.0) / (n * n)).powf(0.75);
+            let row = [
+                l,
+                k,
+                omega(p.fwhm) / k,
+                k.powf(1.5),
+                sb,
+                sb / k.powf(1.5),
+                -0.02 * p.bandwidth * l,
+            ];
             id.push(p.id);
-            ell.push(l);
-            k1.push(k);
-            om_s.push(omega(p.fwhm) / k);
-            ksp.push(k.powf(1.5));
-            ksb.push(sb);
-            ineff.push(sb / k.powf(1.5));
-            shift.push(-0.02 * p.bandwidth * l);
+            for (c, v) in cols.iter_mut().zip(row) {
+                c.push(v);
+            }
         }
     }
+    let [ell, k1, om_s, ksp, ksb, ineff, shift] = cols;
     df!(
         "point_id" => id, "ell" => ell, "kappa1" => k1, "omega_s_sr" => om_s, "k_sp" => ksp,
         "k_sp_subband" => ksb, "subband_inefficiency" => ineff, "ell_centroid_shift" => shift,
@@ -230,16 +234,8 @@ fn kernels_df(pts: &[Pt]) -> DataFrame {
 }
 
 fn mc_df(pts: &[Pt]) -> DataFrame {
-    let (mut id, mut rec, mut spec, mut ell, mut cin, mut crec, mut rel, mut exp): (
-        Vec<u64>,
-        Vec<&str>,
-        Vec<&str>,
-        Vec<f64>,
-        Vec<f64>,
-        Vec<f64>,
-        Vec<f64>,
-        Vec<f64>,
-    ) = Default::default();
+    let (mut id, mut rec, mut spec) = (Vec::new(), Vec::new(), Vec::new());
+    let mut cols: [Vec<f64>; 5] = Default::default();
     let sigma = 1.0 / 10f64.sqrt();
     for p in pts.iter().filter(|p| p.ok() && p.has_mc()) {
         let recon = if p.n_subbands == 1 {
@@ -264,14 +260,13 @@ fn mc_df(pts: &[Pt]) -> DataFrame {
                 id.push(p.id);
                 rec.push(recon);
                 spec.push(s);
-                ell.push(l);
-                cin.push(c);
-                crec.push(c * (1.0 + r));
-                rel.push(r);
-                exp.push(sigma);
+                for (col, v) in cols.iter_mut().zip([l, c, c * (1.0 + r), r, sigma]) {
+                    col.push(v);
+                }
             }
         }
     }
+    let [ell, cin, crec, rel, exp] = cols;
     df!(
         "point_id" => id, "reconstruction" => rec, "spectrum" => spec, "ell" => ell,
         "cl_in" => cin, "cl_rec" => crec, "rel_err" => rel, "rel_err_expected" => exp,
