@@ -10,7 +10,7 @@ SWEEP_NAME = $(shell sed -n 's/^name *= *"\(.*\)".*/\1/p' $(SPEC) | head -n 1)
 ## Build in release, run the main design study, then write its report (also when some
 ## points failed: exit code 3, they are listed in the report).
 sweep: build
-	$(BBI_RELEASE) sweep $(SPEC) || [ $$? -eq 3 ]
+	$(BBI_RELEASE) sweep $(SPEC) --resume || [ $$? -eq 3 ]
 	@echo "report:"
 	@$(BBI_RELEASE) report results/$(SWEEP_NAME)
 

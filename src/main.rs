@@ -1,10 +1,12 @@
 //! `bbi`: design studies of broadband bolometric interferometers.
 //!
 //! Each subcommand lives in its own module under `cli/`; this file only dispatches and
-//! maps errors to exit codes (2: bad input, 1: failure, 3: a sweep with failed points).
+//! maps errors to exit codes (2: bad input, 1: failure, 3: a sweep with failed points,
+//! 130: a sweep interrupted by Ctrl-C or SIGTERM, its completed points kept).
 
 mod cli;
 
+use std::io::Write as _;
 use std::process::ExitCode;
 
 use clap::Parser;
@@ -14,7 +16,8 @@ fn main() -> ExitCode {
         Ok(cli) => cli,
         Err(err)
             if err.use_stderr()
-                && err.kind() != clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand =>
+                && err.kind()
+                    != clap::error::ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand =>
         {
             // One line naming the argument, so scripts can grep it: clap's message up to
             // its usage hint, folded (a missing argument is listed on its own line).
@@ -24,7 +27,7 @@ fn main() -> ExitCode {
                 .take_while(|line| !line.trim().is_empty())
                 .map(str::trim)
                 .collect();
-            eprintln!("{}", message.join(" "));
+            let _ = writeln!(std::io::stderr(), "{}", message.join(" "));
             return ExitCode::from(2);
         }
         Err(err) => err.exit(), // --help, --version, a bare `bbi`
@@ -38,7 +41,7 @@ fn main() -> ExitCode {
                 1
             };
             // One line: the chain of contexts joined, so scripts can grep it.
-            eprintln!("error: {err:#}");
+            let _ = writeln!(std::io::stderr(), "error: {err:#}");
             ExitCode::from(code)
         }
     }

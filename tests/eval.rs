@@ -1,8 +1,10 @@
 //! End-to-end tests of `bbi eval`.
 
-use std::process::{Command, Output};
+use std::process::Output;
 
 use serde_json::Value;
+
+mod common;
 
 const FIELDS: [&str; 8] = [
     "ell",
@@ -15,23 +17,14 @@ const FIELDS: [&str; 8] = [
     "ell_centroid_shift",
 ];
 
+/// Runs `bbi eval` with `args`.
 fn bbi(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bbi"))
-        .arg("eval")
-        .args(args)
-        .output()
-        .expect("bbi runs")
+    common::bbi(&[&["eval"], args].concat())
 }
 
+/// The records of `bbi eval args --format json`.
 fn json_records(args: &[&str]) -> Vec<Value> {
-    let mut all = args.to_vec();
-    all.extend(["--format", "json"]);
-    let out = bbi(&all);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = common::run_ok(&[&["eval"], args, &["--format", "json"]].concat());
     let value: Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
     value.as_array().expect("a JSON array").clone()
 }
@@ -191,10 +184,26 @@ fn tabulated_top_hat_file_reproduces_the_top_hat() {
 }
 
 #[test]
+fn top_hat_subband_penalty_uses_the_narrower_top_hat() {
+    // K_sp^SB = n κ1_TH(b/n)^{3/2}: the reviewer's 2.3610 at ℓ = 150, n = 2 (20%, 15°),
+    // not the Gaussian scaling's 2.4221.
+    let records = json_records(&["--bandpass", "tophat", "--ell", "150", "--n-subbands", "2"]);
+    let k_sb = records[0]["k_sp_subband"].as_f64().unwrap();
+    assert!((k_sb - 2.3610).abs() < 5e-5, "{k_sb}");
+}
+
+#[test]
 fn refined_kernel_and_bandwidth_conventions() {
-    let refined = json_records(&["--ell", "200", "--refined"]);
-    let shift = refined[0]["ell_centroid_shift"].as_f64().unwrap();
-    assert!(shift.abs() > 1e-3 && shift.abs() < 10.0, "{shift}");
+    // Centroid shifts at ℓ = 200 from an independent brute-force 2-D grid integration of
+    // β̃^T (crates/bbi-physics/tests/reference/refined_centroid.py).
+    for (extra, reference) in [
+        (&[][..], 0.929181),
+        (&["--bandpass", "tophat"][..], 0.420116),
+    ] {
+        let refined = json_records(&[&["--ell", "200", "--refined"], extra].concat());
+        let shift = refined[0]["ell_centroid_shift"].as_f64().unwrap();
+        assert!((shift - reference).abs() < 1e-5, "{extra:?}: {shift}");
+    }
     // A Gaussian of paper b = 0.2 has QUBIC (half-maximum edges) bandwidth 0.18789.
     let paper = json_records(&["--ell", "150"]);
     let qubic = json_records(&[

@@ -1,27 +1,21 @@
 //! End-to-end tests of `bbi mc` (small configurations: a few maps).
 
 use std::fmt::Write as _;
-use std::process::{Command, Output};
+use std::process::Output;
 
 use serde_json::Value;
 
+mod common;
+use common::{path_str, run_ok, scratch};
+
+/// Runs `bbi mc` with `args`.
 fn bbi(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bbi"))
-        .arg("mc")
-        .args(args)
-        .output()
-        .expect("bbi runs")
+    common::bbi(&[&["mc"], args].concat())
 }
 
+/// The JSON summary of `bbi mc args --format json`, checked to be one line.
 fn json(args: &[&str]) -> Value {
-    let mut all = args.to_vec();
-    all.extend(["--format", "json"]);
-    let out = bbi(&all);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = run_ok(&[&["mc"], args, &["--format", "json"]].concat());
     let text = String::from_utf8(out.stdout).expect("UTF-8");
     assert_eq!(text.lines().count(), 1, "one JSON object on one line");
     serde_json::from_str(&text).expect("valid JSON")
@@ -150,8 +144,7 @@ fn bad_arguments_exit_2_with_one_line_naming_the_argument() {
 
 #[test]
 fn tabulated_phase_law_is_read_in_ghz() {
-    let dir = std::env::temp_dir().join(format!("bbi-mc-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("phase-law");
     let path = dir.join("delay.txt");
     // A delay line written as a table: f = ν/ν0 at 60, 90, 120 GHz.
     std::fs::write(
@@ -159,7 +152,7 @@ fn tabulated_phase_law_is_read_in_ghz() {
         "# GHz factor\n60 0.6666666666666666\n90 1\n120 1.3333333333333333\n",
     )
     .unwrap();
-    let table = json(&["--n-maps", "2", "--phase-law", path.to_str().unwrap()]);
+    let table = json(&["--n-maps", "2", "--phase-law", path_str(&path)]);
     let linear = json(&["--n-maps", "2", "--phase-law", "linear"]);
     let (a, b) = (
         table["leakage"].as_f64().unwrap(),
@@ -167,13 +160,11 @@ fn tabulated_phase_law_is_read_in_ghz() {
     );
     // The 20% band's nodes lie inside [0.67, 1.33] up to 4σ: the same law there.
     assert!((a / b - 1.0).abs() < 1e-3, "{a} vs {b}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
 fn scalar_cls_file_has_no_bb_rows() {
-    let dir = std::env::temp_dir().join(format!("bbi-mc-cls-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = scratch("cls");
     let path = dir.join("test_scalCls.dat");
     // CAMB scalCls layout: L, TT, EE, TE, φφ, φT (D_ℓ in μK²); no BB column.
     let mut text = String::new();
@@ -181,13 +172,7 @@ fn scalar_cls_file_has_no_bb_rows() {
         writeln!(text, "{ell} 2000 20 50 0 0").unwrap();
     }
     std::fs::write(&path, text).unwrap();
-    let v = json(&[
-        "--n-maps",
-        "3",
-        "--spectra",
-        "--cl-file",
-        path.to_str().unwrap(),
-    ]);
+    let v = json(&["--n-maps", "3", "--spectra", "--cl-file", path_str(&path)]);
     let rows = v["spectra"].as_array().unwrap();
     assert_eq!(rows.len(), 18, "TT and EE for 9 bins");
     assert!(rows.iter().all(|r| r["spectrum"] != "BB"));
@@ -196,5 +181,4 @@ fn scalar_cls_file_has_no_bb_rows() {
     let ell = rows[0]["ell"].as_f64().unwrap();
     let cl = rows[0]["cl_in"].as_f64().unwrap();
     assert!((cl / (2.0 * std::f64::consts::PI * 2000.0 / (ell * (ell + 1.0))) - 1.0).abs() < 1e-3);
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1,43 +1,10 @@
 //! End-to-end tests of `bbi report` on the smoke sweep: the report of a merged and of a
 //! sharded run, its self-containedness, and the exit codes of bad input.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
-const SMOKE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/smoke.toml");
-
-fn bbi(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bbi"))
-        .args(args)
-        .env("BBI_GIT_SHA", "e2e-test-sha")
-        .output()
-        .expect("bbi runs")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("bbi-report-e2e-{name}"));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-fn run_ok(args: &[&str]) -> Output {
-    let out = bbi(args);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{args:?}: {}",
-        text(&out.stderr)
-    );
-    out
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+mod common;
+use common::{SMOKE, bbi, path_str, run_ok, scratch, text};
 
 /// The report's context without what differs between runs: the generation time and the
 /// provenance section (folder names, wall times).
@@ -52,12 +19,21 @@ fn context_without_provenance(dir: &Path) -> serde_json::Value {
 
 #[test]
 fn smoke_report_of_merged_and_sharded_runs() {
-    let base = tmp("smoke");
+    let base = scratch("smoke");
     let results = base.join("results");
-    run_ok(&["sweep", SMOKE, "--out", s(&results), "--quiet"]);
+    run_ok(&["sweep", SMOKE, "--out", path_str(&results), "--quiet"]);
     let report = base.join("report");
-    let out = run_ok(&["report", s(&results), "--out", s(&report), "--dump-context"]);
-    assert_eq!(text(&out.stdout).trim(), s(&report.join("index.html")));
+    let out = run_ok(&[
+        "report",
+        path_str(&results),
+        "--out",
+        path_str(&report),
+        "--dump-context",
+    ]);
+    assert_eq!(
+        text(&out.stdout).trim(),
+        path_str(&report.join("index.html"))
+    );
 
     let html = std::fs::read_to_string(report.join("index.html")).unwrap();
     for id in [
@@ -96,7 +72,7 @@ fn smoke_report_of_merged_and_sharded_runs() {
         "--shard",
         "0/2",
         "--out",
-        s(&shards.join("a")),
+        path_str(&shards.join("a")),
         "--quiet",
     ]);
     run_ok(&[
@@ -105,15 +81,15 @@ fn smoke_report_of_merged_and_sharded_runs() {
         "--shard",
         "1/2",
         "--out",
-        s(&shards.join("b")),
+        path_str(&shards.join("b")),
         "--quiet",
     ]);
     let sharded = base.join("report-sharded");
     run_ok(&[
         "report",
-        s(&shards),
+        path_str(&shards),
         "--out",
-        s(&sharded),
+        path_str(&sharded),
         "--dump-context",
         "--format",
         "md",
@@ -131,14 +107,13 @@ fn smoke_report_of_merged_and_sharded_runs() {
 
 #[test]
 fn bad_input_exits_2_with_one_line() {
-    let base = tmp("bad");
-    std::fs::create_dir_all(&base).unwrap();
+    let base = scratch("bad");
     let missing = base.join("missing");
     for args in [
-        vec!["report", s(&missing)],
-        vec!["report", s(&base)],
-        vec!["report", s(&base), "--leakage-threshold", "-1"],
-        vec!["report", s(&base), "--format", "pdf"],
+        vec!["report", path_str(&missing)],
+        vec!["report", path_str(&base)],
+        vec!["report", path_str(&base), "--leakage-threshold", "-1"],
+        vec!["report", path_str(&base), "--format", "pdf"],
     ] {
         let out = bbi(&args);
         assert_eq!(
@@ -150,6 +125,6 @@ fn bad_input_exits_2_with_one_line() {
         assert!(out.stdout.is_empty(), "{args:?}");
         assert_eq!(text(&out.stderr).trim().lines().count(), 1, "{args:?}");
     }
-    let out = bbi(&["report", s(&base)]);
+    let out = bbi(&["report", path_str(&base)]);
     assert!(text(&out.stderr).contains("no results found"));
 }

@@ -10,51 +10,27 @@ use std::fmt::Write as _;
 use std::fs;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-use std::sync::OnceLock;
+use std::process::Command;
 use std::thread::sleep;
 use std::time::{Duration, Instant};
 
 use parquet::file::reader::{FileReader, SerializedFileReader};
 
-const BBI: &str = env!("CARGO_BIN_EXE_bbi");
+mod common;
+use common::{BBI, SMOKE, bbi, command, path_str, run_ok, scratch, text};
+
 /// Bound on the wait for one submission (4 debug-build shards on 2 CPUs, then merge and
 /// report; Slurm checks dependencies every few seconds).
 const JOB_TIMEOUT: Duration = Duration::from_secs(5 * 60);
 const TABLES: [&str; 4] = ["points", "ell", "kernels", "mc_spectra"];
 
-fn smoke_spec() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("sweeps/smoke.toml")
-}
-
-/// A fresh, empty folder for one test.
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("slurm")
-        .join(name);
-    let _ = fs::remove_dir_all(&dir);
-    fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn bbi(args: &[&str]) -> Output {
-    Command::new(BBI).args(args).output().expect("bbi runs")
-}
-
-fn text(bytes: &[u8]) -> String {
-    String::from_utf8_lossy(bytes).into_owned()
-}
-
-fn path_str(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
-
 #[test]
 fn dry_run_writes_and_prints_self_contained_scripts() {
-    let out = scratch("dry-run").join("results");
+    let dir = scratch("dry-run");
+    let out = dir.join("results");
     let o = bbi(&[
         "slurm",
-        path_str(&smoke_spec()),
+        SMOKE,
         "--shards",
         "4",
         "--out",
@@ -87,7 +63,7 @@ fn dry_run_writes_and_prints_self_contained_scripts() {
         out.display()
     )));
     // Absolute paths: the jobs run from any working directory.
-    let spec = fs::canonicalize(smoke_spec()).unwrap();
+    let spec = fs::canonicalize(SMOKE).unwrap();
     assert!(array.contains(&format!(
         "{BBI} sweep {} --shard \"$i/4\" --out {}/shards/\"$i\" --resume --quiet --threads 2\n",
         spec.display(),
@@ -113,9 +89,9 @@ fn dry_run_writes_and_prints_self_contained_scripts() {
 #[test]
 fn dry_run_from_another_directory_uses_the_default_results_folder() {
     let cwd = scratch("default-out");
-    let o = Command::new(BBI)
+    let o = command()
         .current_dir(&cwd)
-        .args(["slurm", path_str(&smoke_spec()), "--shards", "1"])
+        .args(["slurm", SMOKE, "--shards", "1"])
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", text(&o.stderr));
@@ -133,10 +109,9 @@ fn dry_run_from_another_directory_uses_the_default_results_folder() {
 
 #[test]
 fn bad_arguments_are_usage_errors() {
-    let spec = smoke_spec();
-    let spec = path_str(&spec);
-    let out = scratch("usage");
-    let out = path_str(&out);
+    let spec = SMOKE;
+    let dir = scratch("usage");
+    let out = path_str(&dir);
     let cases: &[(&[&str], &str)] = &[
         (&["--shards", "0"], "--shards"),
         (&["--shards", "2", "--time", "1:00"], "--time"),
@@ -173,34 +148,22 @@ fn bad_arguments_are_usage_errors() {
 
 /// Runs `bbi sweep` of the smoke spec for shard `i/n` into `out/shards/<i>`.
 fn run_shard(out: &Path, i: u32, n: u32) {
-    let o = bbi(&[
+    run_ok(&[
         "sweep",
-        path_str(&smoke_spec()),
+        SMOKE,
         "--shard",
         &format!("{i}/{n}"),
         "--out",
         path_str(&out.join("shards").join(i.to_string())),
         "--quiet",
     ]);
-    assert!(
-        o.status.success(),
-        "bbi sweep --shard {i}/{n}: {}",
-        text(&o.stderr)
-    );
 }
 
 #[test]
 fn a_shard_folder_of_another_split_is_refused() {
     let out = scratch("reshard");
     run_shard(&out, 0, 4);
-    let o = bbi(&[
-        "slurm",
-        path_str(&smoke_spec()),
-        "--shards",
-        "3",
-        "--out",
-        path_str(&out),
-    ]);
+    let o = bbi(&["slurm", SMOKE, "--shards", "3", "--out", path_str(&out)]);
     let stderr = text(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("shard 0/4 of another split"), "{stderr}");
@@ -210,17 +173,9 @@ fn a_shard_folder_of_another_split_is_refused() {
 #[test]
 fn complete_shards_are_left_out_of_the_array() {
     let out = scratch("partial");
-    let spec = smoke_spec();
     run_shard(&out, 0, 4);
     run_shard(&out, 2, 4);
-    let o = bbi(&[
-        "slurm",
-        path_str(&spec),
-        "--shards",
-        "4",
-        "--out",
-        path_str(&out),
-    ]);
+    let o = bbi(&["slurm", SMOKE, "--shards", "4", "--out", path_str(&out)]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     assert!(
         text(&o.stdout).contains("2 of 4 shards complete"),
@@ -400,26 +355,16 @@ fn table(path: &Path) -> (Vec<String>, Option<String>) {
     (rows, hash)
 }
 
-/// The single-machine sweep of the smoke spec, run once for all tests.
-fn single_machine() -> &'static Path {
-    static DIR: OnceLock<PathBuf> = OnceLock::new();
-    DIR.get_or_init(|| {
-        let out = scratch("single-machine");
-        let o = bbi(&[
-            "sweep",
-            path_str(&smoke_spec()),
-            "--out",
-            path_str(&out),
-            "--quiet",
-        ]);
-        assert!(o.status.success(), "bbi sweep: {}", text(&o.stderr));
-        out
-    })
+/// Runs the single-machine sweep of the smoke spec into `dir/single-machine`.
+fn single_machine(dir: &Path) -> PathBuf {
+    let out = dir.join("single-machine");
+    run_ok(&["sweep", SMOKE, "--out", path_str(&out), "--quiet"]);
+    out
 }
 
-/// The merged dataset in `merged` equals the single-machine run, table by table, row for row.
-fn assert_same_dataset(merged: &Path) {
-    let single = single_machine();
+/// The merged dataset in `merged` equals the single-machine run in `single`, table by
+/// table, row for row.
+fn assert_same_dataset(merged: &Path, single: &Path) {
     let mut compared = 0;
     for t in TABLES {
         let file = format!("{t}.parquet");
@@ -449,8 +394,9 @@ fn sharded_sweep_on_slurm_equals_the_single_machine_run() {
     if !slurm_available("sharded_sweep_on_slurm_equals_the_single_machine_run") {
         return;
     }
-    let out = scratch("e2e").join("results");
-    let (array, merge, stdout) = submit(&smoke_spec(), &out, &[]);
+    let dir = scratch("e2e");
+    let out = dir.join("results");
+    let (array, merge, stdout) = submit(Path::new(SMOKE), &out, &[]);
     let array = array.expect("array job submitted");
     assert!(
         stdout.contains(&format!("squeue -j {array},{merge}")),
@@ -460,7 +406,7 @@ fn sharded_sweep_on_slurm_equals_the_single_machine_run() {
     assert_eq!(states, ["COMPLETED"], "merge job\n{}", logs(&out));
     let tasks = wait_for(&array, &out);
     assert_eq!(tasks, ["COMPLETED"; 4], "array tasks");
-    assert_same_dataset(&out);
+    assert_same_dataset(&out, &single_machine(&dir));
     assert!(
         out.join("report").is_dir(),
         "the merge job renders the report"
@@ -472,10 +418,11 @@ fn a_cancelled_task_is_rerun_alone_by_a_resubmission() {
     if !slurm_available("a_cancelled_task_is_rerun_alone_by_a_resubmission") {
         return;
     }
-    let spec = smoke_spec();
-    let out = scratch("cancel").join("results");
+    let spec = Path::new(SMOKE);
+    let dir = scratch("cancel");
+    let out = dir.join("results");
     // At most two tasks at a time, so task 3 is still pending when it is cancelled.
-    let (array, merge, _) = submit(&spec, &out, &["--array-parallelism", "2"]);
+    let (array, merge, _) = submit(spec, &out, &["--array-parallelism", "2"]);
     let array = array.expect("array job submitted");
     let cancel = Command::new("scancel")
         .arg(format!("{array}_3"))
@@ -509,7 +456,7 @@ fn a_cancelled_task_is_rerun_alone_by_a_resubmission() {
     );
     assert!(!out.join("points.parquet").exists());
 
-    let (again, merge_again, stdout) = submit(&spec, &out, &["--array-parallelism", "1"]);
+    let (again, merge_again, stdout) = submit(spec, &out, &["--array-parallelism", "1"]);
     assert!(stdout.contains("3 of 4 shards complete"), "{stdout}");
     assert!(
         stdout.contains(&format!("cancelled merge job {merge}")),
@@ -528,10 +475,11 @@ fn a_cancelled_task_is_rerun_alone_by_a_resubmission() {
         logs(&out)
     );
     assert_eq!(wait_for(&again, &out), ["COMPLETED"]);
-    assert_same_dataset(&out);
+    let single = single_machine(&dir);
+    assert_same_dataset(&out, &single);
 
     // Everything complete now: a further submission only merges again.
-    let (none, merge_only, stdout) = submit(&spec, &out, &[]);
+    let (none, merge_only, stdout) = submit(spec, &out, &[]);
     assert!(none.is_none(), "{stdout}");
     assert!(stdout.contains("All 4 shards"), "{stdout}");
     assert!(
@@ -539,7 +487,7 @@ fn a_cancelled_task_is_rerun_alone_by_a_resubmission() {
         "stale array script kept"
     );
     assert_eq!(wait_for(&merge_only, &out), ["COMPLETED"], "{}", logs(&out));
-    assert_same_dataset(&out);
+    assert_same_dataset(&out, &single);
 }
 
 #[test]

@@ -5,49 +5,21 @@
 // Skips must be visible in a plain `cargo test`.
 #![allow(clippy::print_stderr)]
 
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
 use bbi_sweep::schema::{Table, col};
 use bbi_sweep::table_fingerprint;
 
-const SMOKE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/smoke.toml");
+mod common;
+use common::{SMOKE, bbi, command, path_str, run_ok, scratch, text};
 
-fn bbi(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_bbi"))
-        .args(args)
-        .env("BBI_GIT_SHA", "e2e-test-sha")
-        .output()
-        .expect("bbi runs")
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("bbi-e2e-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
-}
-
-/// A fresh folder holding `file` with `contents`; returns the file's path.
+/// Writes `file` with `contents` into `dir`; returns the file's path.
 fn spec_file(dir: &Path, file: &str, contents: &str) -> PathBuf {
-    std::fs::create_dir_all(dir).unwrap();
     let path = dir.join(file);
     std::fs::write(&path, contents).unwrap();
     path
-}
-
-fn text(b: &[u8]) -> String {
-    String::from_utf8_lossy(b).into_owned()
-}
-
-fn run_ok(args: &[&str]) -> Output {
-    let out = bbi(args);
-    assert_eq!(
-        out.status.code(),
-        Some(0),
-        "{args:?}: {}",
-        text(&out.stderr)
-    );
-    out
 }
 
 /// Same dataset: ell, kernels and mc_spectra byte for byte, points up to `elapsed_s`.
@@ -83,16 +55,11 @@ fn dry_run_prints_count_cost_and_first_rows() {
 
 #[test]
 fn bad_spec_exits_2_with_file_line_key_value_and_range() {
-    let dir = tmp("bad");
+    let dir = scratch("bad");
     let good = std::fs::read_to_string(SMOKE).unwrap();
     let bad = good.replace("n_subbands = [1, 3]", "n_subbands = [1, 300]");
     let spec = spec_file(&dir, "bad.toml", &bad);
-    let out = bbi(&[
-        "sweep",
-        spec.to_str().unwrap(),
-        "--out",
-        dir.join("o").to_str().unwrap(),
-    ]);
+    let out = bbi(&["sweep", path_str(&spec), "--out", path_str(&dir.join("o"))]);
     assert_eq!(out.status.code(), Some(2));
     assert!(out.stdout.is_empty());
     let err = text(&out.stderr);
@@ -116,15 +83,8 @@ fn bad_spec_exits_2_with_file_line_key_value_and_range() {
 
 #[test]
 fn threads_do_not_change_the_results_and_python_reads_them() {
-    let (a, b) = (tmp("threads1"), tmp("threads2"));
-    let out = run_ok(&[
-        "sweep",
-        SMOKE,
-        "--threads",
-        "1",
-        "--out",
-        a.to_str().unwrap(),
-    ]);
+    let (a, b) = (scratch("threads1"), scratch("threads2"));
+    let out = run_ok(&["sweep", SMOKE, "--threads", "1", "--out", path_str(&a)]);
     assert!(text(&out.stdout).contains("32 points (32 run, 0 resumed)"));
     run_ok(&[
         "sweep",
@@ -133,14 +93,14 @@ fn threads_do_not_change_the_results_and_python_reads_them() {
         "2",
         "--quiet",
         "--out",
-        b.to_str().unwrap(),
+        path_str(&b),
     ]);
     assert_same(&a, &b);
     // A completed folder: plain rerun refused (exit 2), --resume has nothing to do.
-    let again = bbi(&["sweep", SMOKE, "--out", a.to_str().unwrap()]);
+    let again = bbi(&["sweep", SMOKE, "--out", path_str(&a)]);
     assert_eq!(again.status.code(), Some(2));
     assert!(text(&again.stderr).contains("--resume"));
-    let resumed = run_ok(&["sweep", SMOKE, "--resume", "--out", a.to_str().unwrap()]);
+    let resumed = run_ok(&["sweep", SMOKE, "--resume", "--out", path_str(&a)]);
     assert!(text(&resumed.stdout).contains("(0 run, 32 resumed)"));
     // A changed spec is not resumed.
     let changed = a.join("changed.toml");
@@ -150,10 +110,10 @@ fn threads_do_not_change_the_results_and_python_reads_them() {
     std::fs::write(&changed, spec).unwrap();
     let refused = bbi(&[
         "sweep",
-        changed.to_str().unwrap(),
+        path_str(&changed),
         "--resume",
         "--out",
-        a.to_str().unwrap(),
+        path_str(&a),
     ]);
     assert_eq!(refused.status.code(), Some(2));
     assert!(
@@ -170,7 +130,8 @@ fn skip_python(why: &str) {
         std::env::var("BBI_REQUIRE_PYTHON").as_deref() != Ok("1"),
         "BBI_REQUIRE_PYTHON=1 but the Python readers cannot run: {why}"
     );
-    eprintln!("SKIPPED python readers: {why}");
+    // Written to the real stderr: libtest captures eprintln! of passing tests.
+    let _ = writeln!(std::io::stderr(), "SKIPPED python readers: {why}");
 }
 
 /// Reads the smoke tables with whichever of pyarrow, polars, DuckDB is installed and
@@ -262,16 +223,11 @@ sys.exit(0 if ran else 77)
 
 #[test]
 fn shards_merge_into_the_single_run() {
-    let base = tmp("shards");
+    let base = scratch("shards");
     let single = base.join("single");
-    run_ok(&["sweep", SMOKE, "--quiet", "--out", single.to_str().unwrap()]);
+    run_ok(&["sweep", SMOKE, "--quiet", "--out", path_str(&single)]);
     let shard_dirs: Vec<String> = (0..3)
-        .map(|i| {
-            base.join(format!("shards/{i}"))
-                .to_str()
-                .unwrap()
-                .to_owned()
-        })
+        .map(|i| path_str(&base.join(format!("shards/{i}"))).to_owned())
         .collect();
     for (i, d) in shard_dirs.iter().enumerate() {
         let shard = format!("{i}/3");
@@ -282,7 +238,7 @@ fn shards_merge_into_the_single_run() {
     let merged = base.join("merged");
     let mut args = vec!["merge"];
     args.extend(shard_dirs.iter().map(String::as_str));
-    args.extend(["--out", merged.to_str().unwrap()]);
+    args.extend(["--out", path_str(&merged)]);
     let out = run_ok(&args);
     assert!(text(&out.stdout).contains("merged 3 folders: 32 points"));
     assert_same(&single, &merged);
@@ -291,7 +247,7 @@ fn shards_merge_into_the_single_run() {
         &shard_dirs[0],
         &shard_dirs[2],
         "--out",
-        base.join("m2").to_str().unwrap(),
+        path_str(&base.join("m2")),
     ]);
     assert_eq!(missing.status.code(), Some(2));
     let err = text(&missing.stderr);
@@ -303,19 +259,14 @@ fn shards_merge_into_the_single_run() {
 
 #[test]
 fn failed_points_exit_3_with_a_summary() {
-    let dir = tmp("failing");
+    let dir = scratch("failing");
     let spec = spec_file(
         &dir,
         "fail.toml",
         "name = \"fail\"\nstages = [\"analytic\", \"mc\"]\nell = [100]\n[fixed]\nn_horns = 4\n\
          n_maps = 2\nn_freq = 8\n[axes]\nn_phases = [2, 6]\n",
     );
-    let out = bbi(&[
-        "sweep",
-        spec.to_str().unwrap(),
-        "--out",
-        dir.join("o").to_str().unwrap(),
-    ]);
+    let out = bbi(&["sweep", path_str(&spec), "--out", path_str(&dir.join("o"))]);
     assert_eq!(out.status.code(), Some(3), "{}", text(&out.stderr));
     let err = text(&out.stderr);
     assert!(err.contains("1 point(s) failed:"), "{err}");
@@ -325,7 +276,7 @@ fn failed_points_exit_3_with_a_summary() {
 
 #[test]
 fn sigterm_keeps_completed_points_and_resume_finishes() {
-    let dir = tmp("sigterm");
+    let dir = scratch("sigterm");
     // 40 small MC points (~0.05-0.1 s each in a debug build) on one thread.
     let spec = spec_file(
         &dir,
@@ -335,8 +286,8 @@ fn sigterm_keeps_completed_points_and_resume_finishes() {
          phase_law = [\"constant\", \"linear\"]\n",
     );
     let out = dir.join("o");
-    let (spec_s, out_s) = (spec.to_str().unwrap(), out.to_str().unwrap());
-    let child = Command::new(env!("CARGO_BIN_EXE_bbi"))
+    let (spec_s, out_s) = (path_str(&spec), path_str(&out));
+    let child = command()
         .args(["sweep", spec_s, "--threads", "1", "--quiet", "--out", out_s])
         .stderr(std::process::Stdio::piped())
         .spawn()
@@ -373,12 +324,6 @@ fn sigterm_keeps_completed_points_and_resume_finishes() {
     assert!(!s.contains(" 0 resumed"), "{s}");
     assert!(!parts.exists());
     let reference = dir.join("ref");
-    run_ok(&[
-        "sweep",
-        spec_s,
-        "--quiet",
-        "--out",
-        reference.to_str().unwrap(),
-    ]);
+    run_ok(&["sweep", spec_s, "--quiet", "--out", path_str(&reference)]);
     assert_same(&reference, &out);
 }

@@ -23,7 +23,8 @@ Conventions (docs/conventions.md):
   beam       FWHM of the power pattern, Ω = 2πσ² (15° ⇒ 0.077661 sr)
   ℓ          2π|u0|, u0 in wavelengths at ν0
   kappa1     Ω/Ω_s, Ω_s = K(u0, w = u0) in sr
-  k_sp       κ1^{3/2};  k_sp_subband = n (1 + (κ1² − 1)/n²)^{3/4}
+  k_sp       κ1^{3/2};  k_sp_subband = n κ1(b/n)^{3/2}, κ1 of the band shape stretched
+             to b/n (Gaussian, approximate kernel: n (1 + (κ1² − 1)/n²)^{3/4})
   shift      ℓ_c − ℓ, ℓ_c the centroid of the window |K(u0, w)|² projected on u0
              (0 for the approximate kernel of a band symmetric about ν0)
 Defaults are the paper's fiducial instrument (15°, 90 GHz, 20% Gaussian band).

@@ -5,9 +5,10 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Context as _;
-use bbi_physics::{Bandpass, PhaseLaw};
+use bbi_physics::{BandwidthConvention, PhaseLaw};
 use bbi_sim::{McConfig, McResult, PhaseScheme, Reconstruction, SampleCount, SimError};
 
+use super::eval::bandpass_arg;
 use super::usage;
 
 /// Monte-Carlo simulation of one configuration (paper §5): CMB skies → visibilities over
@@ -134,29 +135,6 @@ enum SchemeArg {
     Random,
 }
 
-/// Reads a two-column table (frequency in GHz, value; `#` comments) as (x = ν/ν0, value).
-fn read_table(path: &str, nu0_ghz: f64) -> Result<(Vec<f64>, Vec<f64>), String> {
-    let text = std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))?;
-    let mut x = Vec::new();
-    let mut value = Vec::new();
-    for (i, raw) in text.lines().enumerate() {
-        let line = raw.split('#').next().unwrap_or("").trim();
-        if line.is_empty() {
-            continue;
-        }
-        let cols: Vec<&str> = line.split_whitespace().collect();
-        let parsed = match cols.as_slice() {
-            [f, v] => f.parse::<f64>().ok().zip(v.parse::<f64>().ok()),
-            _ => None,
-        };
-        let (f, v) =
-            parsed.ok_or_else(|| format!("{path}, line {}: expected two numbers", i + 1))?;
-        x.push(f / nu0_ghz);
-        value.push(v);
-    }
-    Ok((x, value))
-}
-
 /// The configuration from the arguments, starting from the paper's defaults.
 fn config(args: &Args) -> anyhow::Result<McConfig> {
     let d = McConfig::default();
@@ -167,31 +145,19 @@ fn config(args: &Args) -> anyhow::Result<McConfig> {
             format!("invalid nu0_ghz = {nu0_ghz}: must be > 0"),
         ));
     }
-    let bandwidth = args.bandwidth.unwrap_or(0.2);
-    let bandpass = match args.bandpass.as_str() {
-        "gaussian" => Bandpass::gaussian(bandwidth).map_err(|e| usage("--bandwidth", e))?,
-        "tophat" | "top-hat" => {
-            Bandpass::top_hat(bandwidth).map_err(|e| usage("--bandwidth", e))?
-        }
-        path => {
-            if args.bandwidth.is_some() {
-                return Err(usage(
-                    "--bandwidth",
-                    "not allowed with a tabulated --bandpass (the table fixes the band)",
-                ));
-            }
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| usage("--bandpass", format!("cannot read {path}: {e}")))?;
-            Bandpass::from_table(&text, nu0_ghz)
-                .map_err(|e| usage("--bandpass", format!("{path}: {e}")))?
-        }
-    };
+    let bandpass = bandpass_arg(
+        &args.bandpass,
+        args.bandwidth,
+        BandwidthConvention::Paper,
+        nu0_ghz,
+    )?;
     let phase_law = match args.phase_law.as_str() {
         "constant" => PhaseLaw::Constant,
         "linear" => PhaseLaw::Linear,
         path => {
-            let (x, factor) = read_table(path, nu0_ghz).map_err(|e| usage("--phase-law", e))?;
-            PhaseLaw::tabulated(x, factor)
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| usage("--phase-law", format!("cannot read {path}: {e}")))?;
+            PhaseLaw::from_table(&text, nu0_ghz)
                 .map_err(|e| usage("--phase-law", format!("{path}: {e}")))?
         }
     };

@@ -14,8 +14,9 @@
 //! - [`KernelProfileRow`] and [`kernel_profiles`] (rows of `kernels.parquet`)
 //! - kernels [`beta_gaussian`], [`beta_numerical`], [`beta_refined`], [`eta_closed_form`],
 //!   [`eta_numerical`]
-//! - scalar quantities [`kappa1`], [`smearing_penalty`], [`smearing_penalty_subband`],
-//!   [`subband_inefficiency`], [`kappa2`], [`delta_cl_bi`], [`heterodyne_ratio`],
+//! - scalar quantities [`kappa1`], [`smearing_penalty`], [`smearing_penalty_subband`]
+//!   (and its Gaussian closed form [`smearing_penalty_subband_gaussian`],
+//!   [`subband_inefficiency_gaussian`]), [`kappa2`], [`delta_cl_bi`], [`heterodyne_ratio`],
 //!   [`imager_ratio`], [`optimal_bandwidth`], ...
 //! - [`PhysicsError`]
 //!
@@ -56,7 +57,8 @@ pub use planck::{
 pub use quantities::{
     SensitivityInputs, delta_cl_bi, heterodyne_ratio, imager_ratio, kappa1, kappa1_gaussian,
     kappa1_top_hat, mode_count, optimal_bandwidth, optimal_bandwidth_gaussian, smearing_penalty,
-    smearing_penalty_subband, subband_domain_limit, subband_inefficiency, tradeoff,
+    smearing_penalty_subband, smearing_penalty_subband_gaussian, subband_domain_limit,
+    subband_inefficiency_gaussian, tradeoff,
 };
 pub use records::{
     EllEvaluator, EllRecord, Instrument, KernelModel, KernelProfileRow, KernelSummary, ell_records,

@@ -23,7 +23,7 @@ pub fn planck_derivative_ratio(x: f64, x0: f64) -> f64 {
 }
 
 /// Diagnostic only: the exponent α of the paper's eq. dpdt, α = x0 (e^{x0}+1)/(e^{x0}−1)
-/// = x0 coth(x0/2). [erratum] The local law is ∂_T B ∝ (ν/ν0)^{4−α}, not (ν0/ν)^α; see
+/// = x0 coth(x0/2). \[erratum\] The local law is ∂_T B ∝ (ν/ν0)^{4−α}, not (ν0/ν)^α; see
 /// [`planck_local_index`]. Neither is used by the kernels, which use the exact ratio.
 pub fn planck_power_law_alpha(x0: f64) -> f64 {
     x0 / (0.5 * x0).tanh()

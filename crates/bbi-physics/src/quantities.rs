@@ -35,21 +35,41 @@ pub fn smearing_penalty(kappa1: f64) -> f64 {
     kappa1 * kappa1.sqrt()
 }
 
-/// Sub-band penalty K_sp^SB(n) = n (1 + (κ1² − 1)/n²)^{3/4} (§4.2): n virtual sub-bands
-/// each of 1/n of the band (the Gaussian scaling of κ1² − 1 with σ_ν²).
-pub fn smearing_penalty_subband(kappa1: f64, n_subbands: u32) -> f64 {
+/// Sub-band penalty K_sp^SB(ℓ, n) = n κ1(ℓ; b/n)^{3/2} (§4.2) of the approximate kernel
+/// for any band shape: n virtual sub-bands, each the band shape stretched to 1/n of the
+/// paper bandwidth b (each reconstructed with √n more noise on σ_V, hence the factor n).
+/// Gaussian bands use [`smearing_penalty_subband_gaussian`], top-hats the erf form
+/// [`kappa1_top_hat`] at (Ω, b/n, ℓ), tables the κ1 of the stretched table. Errors on ℓ < 0
+/// or n = 0.
+pub fn smearing_penalty_subband(
+    beam: &Beam,
+    bandpass: &Bandpass,
+    ell: f64,
+    n_subbands: u32,
+) -> Result<f64, PhysicsError> {
+    let instrument = Instrument::new(*beam, bandpass.clone(), 100.0)?;
+    crate::EllEvaluator::new(&instrument, KernelModel::Approximate)?
+        .subband_penalty_at(ell, n_subbands)
+}
+
+/// Gaussian-band closed form of the sub-band penalty, K_sp^SB(n) = n (1 + (κ1² − 1)/n²)^{3/4}
+/// with κ1 that of the whole band (§4.2): σ_ν → σ_ν/n scales κ1² − 1 by 1/n². Only valid
+/// for a Gaussian band and the approximate kernel (see [`smearing_penalty_subband`]).
+pub fn smearing_penalty_subband_gaussian(kappa1: f64, n_subbands: u32) -> f64 {
     let n = f64::from(n_subbands);
     n * (1.0 + (kappa1 * kappa1 - 1.0) / (n * n)).powf(0.75)
 }
 
-/// Sub-band inefficiency K_sp^SB / K_sp. [erratum] It is ≥ 1 only while κ1² − 1 ≤
-/// [`subband_domain_limit`] (n); beyond, sub-bands do pay off.
-pub fn subband_inefficiency(kappa1: f64, n_subbands: u32) -> f64 {
-    smearing_penalty_subband(kappa1, n_subbands) / smearing_penalty(kappa1)
+/// Sub-band inefficiency K_sp^SB / K_sp of a Gaussian band (approximate kernel) from its
+/// κ1. \[erratum\] It is ≥ 1 only while κ1² − 1 ≤ [`subband_domain_limit`] (n); beyond,
+/// sub-bands do pay off. Other shapes: [`crate::EllRecord::subband_inefficiency`].
+pub fn subband_inefficiency_gaussian(kappa1: f64, n_subbands: u32) -> f64 {
+    smearing_penalty_subband_gaussian(kappa1, n_subbands) / smearing_penalty(kappa1)
 }
 
-/// Largest κ1² − 1 for which K_sp^SB(n) ≥ K_sp: n^{2/3}(n^{2/3} + 1) (4.107 at n = 2,
-/// the worst case; from n^{4/3}(1 + q/n²) ≥ 1 + q with q = κ1² − 1).
+/// Largest κ1² − 1 for which K_sp^SB(n) ≥ K_sp for a Gaussian band (approximate kernel):
+/// n^{2/3}(n^{2/3} + 1) (4.107 at n = 2, the worst case; from n^{4/3}(1 + q/n²) ≥ 1 + q
+/// with q = κ1² − 1). Other band shapes have their own domain (not computed here).
 pub fn subband_domain_limit(n_subbands: u32) -> f64 {
     let m = f64::from(n_subbands).powf(2.0 / 3.0);
     m * (m + 1.0)
@@ -123,7 +143,7 @@ pub fn optimal_bandwidth(beam: &Beam, shape: &Bandpass, ell: f64) -> Result<f64,
     Ok((0.5 * (a + b)).exp())
 }
 
-/// Mode count N_≠(ℓ) = 2ℓΔℓ f_sky/κ1 ([erratum] 2πuΔu·Ω_s in uv units).
+/// Mode count N_≠(ℓ) = 2ℓΔℓ f_sky/κ1 (\[erratum\] 2πuΔu·Ω_s in uv units).
 pub fn mode_count(ell: f64, delta_ell: f64, f_sky: f64, kappa1: f64) -> f64 {
     2.0 * ell * delta_ell * f_sky / kappa1
 }
@@ -157,14 +177,17 @@ pub fn delta_cl_bi(inputs: &SensitivityInputs, beam: &Beam, bandwidth: f64, kapp
         * (kappa1.sqrt() * inputs.c_ell_k2 + noise * (0.20 / bandwidth) * smearing_penalty(kappa1))
 }
 
-/// ΔC^HI/ΔC^BI = (N_eq/N_h)(NET_HI/NET_BI)² K_sp⁻¹ (§4.3; [erratum] the NET ratio enters
-/// squared, the paper prints it to the first power).
+/// ΔC^HI/ΔC^BI = (N_eq/N_h)(NET_HI/NET_BI)² K_sp⁻¹ (§4.3; \[erratum\] the NET ratio enters
+/// squared, the paper prints it to the first power), noise dominated: the heterodyne
+/// interferometer averages N_eq independently correlated baselines, σ_V² = NET_HI² Ω²/(N_eq t)
+/// against the BI's N_h NET_BI² Ω²/(N_eq² t), with κ1 = 1 (narrow channels).
 pub fn heterodyne_ratio(n_eq: f64, n_horns: f64, net_hi: f64, net_bi: f64, k_sp: f64) -> f64 {
     (n_eq / n_horns) * (net_hi / net_bi).powi(2) / k_sp
 }
 
 /// ΔC^Im/ΔC^BI = (N_eq/N_h)² B_ℓ⁻² K_sp⁻¹ (§4.3, noise-dominated), B_ℓ the imager's
-/// beam window at ℓ.
+/// beam window at ℓ. The paper's formula as printed: it rests on H08's imager noise model,
+/// which is not available here, so it is not re-derived.
 pub fn imager_ratio(n_eq: f64, n_horns: f64, b_ell: f64, k_sp: f64) -> f64 {
     (n_eq / n_horns).powi(2) / (b_ell * b_ell) / k_sp
 }

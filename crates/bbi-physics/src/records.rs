@@ -1,12 +1,13 @@
+use std::collections::BTreeMap;
 use std::f64::consts::PI;
-use std::sync::OnceLock;
+use std::sync::{Arc, Mutex, OnceLock, PoisonError};
 
 use serde::{Deserialize, Serialize};
 
 use crate::bandpass::check_bandwidth;
 use crate::kernels::{beta_gaussian, beta_numerical, beta_refined, kappa1_squared_gaussian};
 use crate::planck::{T_CMB_K, check_positive};
-use crate::quantities::{kappa1_top_hat, smearing_penalty, smearing_penalty_subband};
+use crate::quantities::{kappa1_top_hat, smearing_penalty, smearing_penalty_subband_gaussian};
 use crate::window::{CentreNodes, PairGrid};
 use crate::{Bandpass, Beam, PhysicsError};
 
@@ -73,9 +74,12 @@ pub struct EllRecord {
     pub omega_s_sr: f64,
     /// Smearing penalty K_sp = κ1^{3/2}.
     pub k_sp: f64,
-    /// Sub-band penalty K_sp^SB(ℓ, n) = n (1 + (κ1² − 1)/n²)^{3/4}.
+    /// Sub-band penalty K_sp^SB(ℓ, n) = n κ1(ℓ; b/n)^{3/2}: κ1 of the chosen kernel for the
+    /// band shape stretched to 1/n of its paper bandwidth (see
+    /// [`EllEvaluator::subband_penalty_at`]); n (1 + (κ1² − 1)/n²)^{3/4} for the
+    /// approximate kernel of a Gaussian band.
     pub k_sp_subband: f64,
-    /// K_sp^SB / K_sp.
+    /// K_sp^SB / K_sp (not always ≥ 1, see [`crate::subband_domain_limit`]).
     pub subband_inefficiency: f64,
     /// Shift of the window function's centroid in ℓ: ℓ_c − ℓ with
     /// ℓ_c = 2π ∫ (w·û0) |K(u0, w)|² d²w / ∫ |K|² d²w, K the chosen kernel (see
@@ -122,6 +126,11 @@ enum ClosedForm {
 /// the `window` module); with a fixed beam Ω the m-sums are precomputed, so one ℓ costs
 /// ~10² exponentials (~2·10³ for the refined kernel with a scaling beam). Grids are built
 /// lazily, once, and the evaluator is `Sync` (share it between threads).
+///
+/// Sub-band penalties K_sp^SB(ℓ, n) = n κ1(ℓ; b/n)^{3/2} need κ1 of the band stretched
+/// to b/n: closed form for the approximate kernel of a Gaussian band, otherwise an
+/// evaluator of the stretched band, built once per n and kept (top-hat: the erf form at
+/// b/n; table: its segments; refined kernel: its centre nodes).
 #[derive(Debug)]
 pub struct EllEvaluator {
     instrument: Instrument,
@@ -129,6 +138,7 @@ pub struct EllEvaluator {
     closed: ClosedForm,
     pairs: OnceLock<PairGrid>,
     centre: OnceLock<CentreNodes>,
+    subbands: Mutex<BTreeMap<u32, Arc<EllEvaluator>>>,
 }
 
 impl EllEvaluator {
@@ -166,6 +176,7 @@ impl EllEvaluator {
             closed,
             pairs: OnceLock::new(),
             centre: OnceLock::new(),
+            subbands: Mutex::new(BTreeMap::new()),
         })
     }
 
@@ -252,20 +263,73 @@ impl EllEvaluator {
         Ok(self.pairs().sums(u02).0)
     }
 
-    /// Appends the records of one ℓ for every n (validated by the caller).
+    /// How K_sp^SB(n) is obtained: `None` when it follows from the whole band's κ1 (n = 1,
+    /// or the Gaussian closed form), else the evaluator of the band stretched to b/n
+    /// (built on first use, then shared).
+    fn subband_evaluator(&self, n_subbands: u32) -> Result<Option<Arc<Self>>, PhysicsError> {
+        if n_subbands == 0 {
+            return Err(PhysicsError::OutOfRange {
+                parameter: "n_subbands",
+                value: 0.0,
+                reason: "must be ≥ 1",
+            });
+        }
+        if n_subbands == 1 || matches!(self.closed, ClosedForm::Gaussian { .. }) {
+            return Ok(None);
+        }
+        // A poisoned lock only means another thread panicked while inserting: the map
+        // holds complete evaluators either way.
+        let mut cache = self.subbands.lock().unwrap_or_else(PoisonError::into_inner);
+        if let Some(evaluator) = cache.get(&n_subbands) {
+            return Ok(Some(Arc::clone(evaluator)));
+        }
+        let band = &self.instrument.bandpass;
+        let sub = Instrument {
+            bandpass: band.stretched(band.bandwidth() / f64::from(n_subbands))?,
+            ..self.instrument.clone()
+        };
+        let evaluator = Arc::new(Self::new(&sub, self.model)?);
+        cache.insert(n_subbands, Arc::clone(&evaluator));
+        Ok(Some(evaluator))
+    }
+
+    /// K_sp^SB from the whole band's κ1 and the sub-band evaluator of
+    /// [`Self::subband_evaluator`].
+    fn subband_penalty(
+        ell: f64,
+        n_subbands: u32,
+        kappa1: f64,
+        sub: Option<&Self>,
+    ) -> Result<f64, PhysicsError> {
+        Ok(match sub {
+            Some(sub) => f64::from(n_subbands) * smearing_penalty(sub.kappa1_at(ell)?),
+            None if n_subbands == 1 => smearing_penalty(kappa1),
+            None => smearing_penalty_subband_gaussian(kappa1, n_subbands),
+        })
+    }
+
+    /// Sub-band penalty K_sp^SB(ℓ, n) = n κ1(ℓ; b/n)^{3/2} of the chosen kernel (§4.2):
+    /// n virtual sub-bands, each the band shape stretched about ν0 to 1/n of the paper
+    /// bandwidth. Errors on ℓ < 0 or n = 0.
+    pub fn subband_penalty_at(&self, ell: f64, n_subbands: u32) -> Result<f64, PhysicsError> {
+        let sub = self.subband_evaluator(n_subbands)?;
+        Self::subband_penalty(ell, n_subbands, self.kappa1_at(ell)?, sub.as_deref())
+    }
+
+    /// Appends the records of one ℓ for every (n, sub-band evaluator).
     fn push_records(
         &self,
         ell: f64,
-        n_subbands: &[u32],
+        subbands: &[(u32, Option<Arc<Self>>)],
         out: &mut Vec<EllRecord>,
     ) -> Result<(), PhysicsError> {
         let summary = self.kernel_at(ell)?;
         let k_sp = smearing_penalty(summary.kappa1);
-        for &n in n_subbands {
-            let k_sb = smearing_penalty_subband(summary.kappa1, n);
+        for (n, sub) in subbands {
+            let k_sb = Self::subband_penalty(ell, *n, summary.kappa1, sub.as_deref())?;
             out.push(EllRecord {
                 ell,
-                n_subbands: n,
+                n_subbands: *n,
                 kappa1: summary.kappa1,
                 omega_s_sr: summary.omega_s_sr,
                 k_sp,
@@ -283,16 +347,13 @@ impl EllEvaluator {
         ells: &[f64],
         n_subbands: &[u32],
     ) -> Result<Vec<EllRecord>, PhysicsError> {
-        if let Some(&bad) = n_subbands.iter().find(|&&n| n == 0) {
-            return Err(PhysicsError::OutOfRange {
-                parameter: "n_subbands",
-                value: f64::from(bad),
-                reason: "must be ≥ 1",
-            });
-        }
+        let subbands = n_subbands
+            .iter()
+            .map(|&n| Ok((n, self.subband_evaluator(n)?)))
+            .collect::<Result<Vec<_>, PhysicsError>>()?;
         let mut out = Vec::with_capacity(ells.len() * n_subbands.len());
         for &ell in ells {
-            self.push_records(ell, n_subbands, &mut out)?;
+            self.push_records(ell, &subbands, &mut out)?;
         }
         Ok(out)
     }

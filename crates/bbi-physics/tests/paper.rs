@@ -6,9 +6,10 @@ use std::f64::consts::PI;
 use bbi_physics::{
     Bandpass, BandwidthConvention, Beam, EllEvaluator, Instrument, KernelModel, SensitivityInputs,
     T_CMB_K, beta_gaussian, beta_numerical, beta_refined, convert_bandwidth, delta_cl_bi,
-    ell_records, heterodyne_ratio, imager_ratio, kappa1, kappa1_gaussian, kappa1_top_hat,
-    kernel_profiles, optimal_bandwidth, optimal_bandwidth_gaussian, smearing_penalty,
-    smearing_penalty_subband, subband_domain_limit, subband_inefficiency, tradeoff,
+    ell_records, heterodyne_ratio, kappa1, kappa1_gaussian, kappa1_top_hat, kernel_profiles,
+    optimal_bandwidth, optimal_bandwidth_gaussian, smearing_penalty, smearing_penalty_subband,
+    smearing_penalty_subband_gaussian, subband_domain_limit, subband_inefficiency_gaussian,
+    tradeoff,
 };
 
 fn beam15() -> Beam {
@@ -244,6 +245,68 @@ fn approximate_symmetric_bands_have_no_centroid_shift_but_refined_ones_do() {
 }
 
 #[test]
+fn refined_centroid_shift_matches_a_brute_force_grid_integration() {
+    // Reference: an independent brute-force integration of the paper's β̃^T (§1.5) with
+    // the exact Planck derivative, on a plain 2-D trapezoid grid in w and Gauss–Legendre
+    // nodes across the band (numpy, tests/reference/refined_centroid.py, converged to
+    // 1e-13). 15° FWHM, 90 GHz, 20% band, T = 2.725 K, ℓ = 50, 100, 150, 200.
+    let ells = [50.0, 100.0, 150.0, 200.0];
+    let cases = [
+        (
+            Bandpass::gaussian(0.2).unwrap(),
+            true,
+            [-0.041951, 0.167830, 0.528225, 0.929181],
+        ),
+        (
+            Bandpass::top_hat(0.2).unwrap(),
+            true,
+            [-0.047041, -0.003528, 0.161966, 0.420116],
+        ),
+        (
+            Bandpass::gaussian(0.2).unwrap(),
+            false,
+            [0.504746, 1.008387, 1.511385, 2.014216],
+        ),
+    ];
+    for (band, scaling, reference) in cases {
+        let label = format!("{band:?} scaling={scaling}");
+        let records = ell_records(
+            &instrument(band, scaling),
+            &ells,
+            &[1],
+            KernelModel::Refined,
+        )
+        .unwrap();
+        for (r, expected) in records.iter().zip(reference) {
+            assert!(
+                (r.ell_centroid_shift - expected).abs() < 1e-5,
+                "{label} ℓ={}: {} vs {expected}",
+                r.ell,
+                r.ell_centroid_shift
+            );
+        }
+    }
+    let refined = ell_records(
+        &instrument(Bandpass::gaussian(0.2).unwrap(), true),
+        &ells,
+        &[1],
+        KernelModel::Refined,
+    )
+    .unwrap();
+    for (r, expected) in refined
+        .iter()
+        .zip([1.0988606, 1.3422186, 1.6671140, 2.0369273])
+    {
+        assert!(
+            (r.kappa1 - expected).abs() < 1e-5,
+            "ℓ={}: κ1 {}",
+            r.ell,
+            r.kappa1
+        );
+    }
+}
+
+#[test]
 fn top_hat_kappa1_from_numerical_kernel_equals_erf_form() {
     let beam = beam15();
     for b in [0.1, 0.3] {
@@ -318,18 +381,21 @@ fn subband_penalty_exceeds_k_sp_only_inside_the_domain() {
         for i in 0..=100 {
             let q = limit * f64::from(i) / 100.0;
             let k1 = (1.0 + q).sqrt();
-            assert!(subband_inefficiency(k1, n) >= 1.0 - 1e-12, "n={n} q={q}");
+            assert!(
+                subband_inefficiency_gaussian(k1, n) >= 1.0 - 1e-12,
+                "n={n} q={q}"
+            );
         }
         if n > 1 {
             let k1 = (1.0 + 1.01 * limit).sqrt();
-            assert!(subband_inefficiency(k1, n) < 1.0, "n={n}");
+            assert!(subband_inefficiency_gaussian(k1, n) < 1.0, "n={n}");
         }
     }
     // physics.md: n = 2 is the worst case (4.107); a 30% band fails beyond ℓ ≈ 152.
     assert!((subband_domain_limit(2) - 4.107).abs() < 1e-3);
     let beam = beam15();
     let band = Bandpass::gaussian(0.3).unwrap();
-    let at = |ell: f64| subband_inefficiency(kappa1(&beam, &band, ell).unwrap(), 2);
+    let at = |ell: f64| subband_inefficiency_gaussian(kappa1(&beam, &band, ell).unwrap(), 2);
     assert!(
         at(150.0) > 1.0 && at(155.0) < 1.0,
         "{} {}",
@@ -340,7 +406,98 @@ fn subband_penalty_exceeds_k_sp_only_inside_the_domain() {
     assert!((crossing - 152.4).abs() < 0.1, "{crossing}");
     assert!((at(crossing) - 1.0).abs() < 1e-9);
     // K_sp^SB(n = 1) is K_sp.
-    assert!((smearing_penalty_subband(1.7, 1) / smearing_penalty(1.7) - 1.0).abs() < 1e-15);
+    assert!(
+        (smearing_penalty_subband_gaussian(1.7, 1) / smearing_penalty(1.7) - 1.0).abs() < 1e-15
+    );
+}
+
+#[test]
+fn subband_penalty_of_a_top_hat_uses_kappa1_of_the_narrower_top_hat() {
+    // K_sp^SB = n κ1(b/n)^{3/2} with the top-hat κ1 = a/((√π/2) erf a), a = √(πΩ) u0 b/(2n),
+    // erf by Simpson here. The Gaussian scaling n(1 + (κ1² − 1)/n²)^{3/4} gives 2.4221 at
+    // ℓ = 150, n = 2, not the reviewer's 2.3610.
+    let beam = beam15();
+    let b = 0.2;
+    let band = Bandpass::top_hat(b).unwrap();
+    let ells = [150.0, 200.0, 400.0];
+    let records = ell_records(
+        &instrument(band.clone(), false),
+        &ells,
+        &[1, 2, 5],
+        KernelModel::Approximate,
+    )
+    .unwrap();
+    let by_erf = |ell: f64, n: u32| {
+        let n = f64::from(n);
+        let a = (PI * beam.omega_sr).sqrt() * ell / (2.0 * PI) * b / (2.0 * n);
+        n * (a / (0.5 * PI.sqrt() * erf_by_simpson(a))).powf(1.5)
+    };
+    for r in &records {
+        let expected = by_erf(r.ell, r.n_subbands);
+        assert!(
+            (r.k_sp_subband / expected - 1.0).abs() < 1e-12,
+            "{r:?}: {expected}"
+        );
+        assert!((r.subband_inefficiency - r.k_sp_subband / r.k_sp).abs() < 1e-15);
+        let public = smearing_penalty_subband(&beam, &band, r.ell, r.n_subbands).unwrap();
+        assert!((public / r.k_sp_subband - 1.0).abs() < 1e-15);
+    }
+    // The reviewer's values (n = 2), rounded to 4 decimals from Ω = 0.077661 sr (at ℓ = 400
+    // that is 4.917957 → 4.9180; the exact 15° Ω gives 4.917948), hence 1e-4.
+    for (r, reviewer) in records
+        .iter()
+        .filter(|r| r.n_subbands == 2)
+        .zip([2.3610, 2.6584, 4.9180])
+    {
+        assert!((r.k_sp_subband - reviewer).abs() < 1e-4, "{r:?}");
+    }
+    let gaussian_scaling = smearing_penalty_subband_gaussian(records[0].kappa1, 2);
+    assert!(
+        (gaussian_scaling - 2.4221).abs() < 5e-5,
+        "{gaussian_scaling}"
+    );
+}
+
+#[test]
+fn subband_penalty_of_a_gaussian_band_is_n_kappa1_of_the_narrower_band() {
+    // The closed form n(1 + (κ1² − 1)/n²)^{3/4} is the definition n κ1(b/n)^{3/2}.
+    let beam = beam15();
+    let band = Bandpass::gaussian(0.3).unwrap();
+    for ell in [0.0, 100.0, 250.0] {
+        for n in [1, 2, 7] {
+            let value = smearing_penalty_subband(&beam, &band, ell, n).unwrap();
+            let definition =
+                f64::from(n) * kappa1_gaussian(beam.omega_sr, 0.3 / f64::from(n), ell).powf(1.5);
+            assert!((value / definition - 1.0).abs() < 1e-13, "ℓ={ell} n={n}");
+        }
+    }
+    assert!(smearing_penalty_subband(&beam, &band, 100.0, 0).is_err());
+}
+
+#[test]
+fn refined_subband_penalty_uses_the_refined_kappa1_of_the_narrower_band() {
+    // Refined kernel: K_sp^SB(n) = n K_sp of the same instrument with a band of b/n.
+    let ells = [50.0, 150.0, 300.0];
+    for (band, narrow) in [
+        (
+            Bandpass::gaussian(0.2).unwrap(),
+            Bandpass::gaussian(0.05).unwrap(),
+        ),
+        (
+            Bandpass::top_hat(0.2).unwrap(),
+            Bandpass::top_hat(0.05).unwrap(),
+        ),
+    ] {
+        let wide = ell_records(&instrument(band, true), &ells, &[4], KernelModel::Refined).unwrap();
+        let narrow =
+            ell_records(&instrument(narrow, true), &ells, &[1], KernelModel::Refined).unwrap();
+        for (w, n) in wide.iter().zip(&narrow) {
+            assert!(
+                (w.k_sp_subband / (4.0 * n.k_sp) - 1.0).abs() < 1e-14,
+                "{w:?} {n:?}"
+            );
+        }
+    }
 }
 
 #[test]
@@ -396,14 +553,54 @@ fn sensitivity_formula_reduces_to_eq_sensfirst() {
 }
 
 #[test]
-fn instrument_comparisons_follow_section_4_3() {
-    let k_sp = 2.15;
-    let base = heterodyne_ratio(10.0, 16.0, 1.0, 1.0, k_sp);
-    assert!((base - 10.0 / 16.0 / k_sp).abs() < 1e-15);
-    // [erratum] The NET ratio enters squared.
-    assert!((heterodyne_ratio(10.0, 16.0, 2.0, 1.0, k_sp) / base - 4.0).abs() < 1e-14);
-    let imager = imager_ratio(10.0, 16.0, 0.5, k_sp);
-    assert!((imager - (10.0f64 / 16.0).powi(2) / 0.25 / k_sp).abs() < 1e-15);
+fn heterodyne_ratio_is_the_ratio_of_two_noise_dominated_errors() {
+    // §4.2: ΔC_ℓ = √(2κ1/(2ℓΔℓ f_sky)) (C_ℓ + 2σ_V² κ1/Ω) for both interferometers; they
+    // differ in σ_V. BI (eq. sigmavbi, C08): σ_V² = N_h NET_BI² Ω²/(N_eq² t), all horns on
+    // one bolometer. HI (H08): every baseline has its own correlator, σ_V² = NET_HI² Ω²/t
+    // per baseline, averaged over the N_eq equivalent ones: NET_HI² Ω²/(N_eq t); its narrow
+    // channels make κ1 = 1. So the HI error is eq. sensfirst with N_h → N_eq (N_h/N_eq²
+    // → 1/N_eq), NET_BI → NET_HI, κ1 → 1, which `delta_cl_bi` evaluates with b = 0.20
+    // (NET_20 = NET_HI). With C_ℓ = 0 the ratio of the two must be
+    // (N_eq/N_h)(NET_HI/NET_BI)² K_sp⁻¹ ([erratum]: squared NET ratio).
+    let beam = beam15();
+    let (n_horns, n_eq, net_bi, net_hi) = (144.0, 11.0, 3e-4, 5e-4);
+    let noise_only = |net_20: f64, n_horns: f64| SensitivityInputs {
+        ell: 150.0,
+        delta_ell: 25.0,
+        c_ell_k2: 0.0,
+        net_20_k_sqrt_s: net_20,
+        time_s: 3e7,
+        n_horns,
+        n_eq,
+    };
+    for (b, ell) in [(0.2, 150.0), (0.3, 80.0), (0.1, 400.0)] {
+        let k1 = kappa1(&beam, &Bandpass::gaussian(b).unwrap(), ell).unwrap();
+        // NET_BI² = NET_20² · 0.20/b: the NET_20 that gives NET_BI at bandwidth b.
+        let bi = delta_cl_bi(
+            &SensitivityInputs {
+                ell,
+                ..noise_only(net_bi * (b / 0.2).sqrt(), n_horns)
+            },
+            &beam,
+            b,
+            k1,
+        );
+        let hi = delta_cl_bi(
+            &SensitivityInputs {
+                ell,
+                ..noise_only(net_hi, n_eq)
+            },
+            &beam,
+            0.2,
+            1.0,
+        );
+        let ratio = heterodyne_ratio(n_eq, n_horns, net_hi, net_bi, smearing_penalty(k1));
+        assert!(
+            (ratio / (hi / bi) - 1.0).abs() < 1e-13,
+            "b={b} ℓ={ell}: {ratio} vs {}",
+            hi / bi
+        );
+    }
 }
 
 #[test]

@@ -9,6 +9,7 @@
 
 mod common;
 
+use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -89,7 +90,15 @@ fn is_png(path: &Path) -> bool {
 #[test]
 fn report_renders_in_headless_chromium_without_console_errors() {
     let Some(browser) = browser() else {
-        eprintln!("SKIPPED: no chromium in PATH (install Debian's `chromium` or set BBI_CHROMIUM)");
+        assert!(
+            std::env::var("BBI_REQUIRE_CHROMIUM").as_deref() != Ok("1"),
+            "BBI_REQUIRE_CHROMIUM=1 but no chromium in PATH"
+        );
+        // Written to the real stderr: libtest captures eprintln! of passing tests.
+        let _ = writeln!(
+            std::io::stderr(),
+            "SKIPPED: no chromium in PATH (install Debian's `chromium` or set BBI_CHROMIUM)"
+        );
         return;
     };
     let out = artifacts().join("fixture-report");

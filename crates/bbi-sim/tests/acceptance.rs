@@ -21,6 +21,23 @@ fn paper(
     }
 }
 
+/// A change of one or a few fields of a configuration.
+type Change = fn(&mut McConfig);
+
+/// `base` with the fields that `change` sets: a test variant names only what differs.
+fn with(base: &McConfig, change: impl FnOnce(&mut McConfig)) -> McConfig {
+    let mut config = base.clone();
+    change(&mut config);
+    config
+}
+
+/// The result of `config` without its wall time, to compare runs.
+fn run_untimed(config: &McConfig) -> McResult {
+    let mut result = run(config).unwrap();
+    result.summary.elapsed_s = 0.0;
+    result
+}
+
 /// χ²/dof of the per-class TT or EE estimates against the sample variance 1/N_maps.
 fn chi2_per_dof(result: &McResult, spectrum: usize, n_maps: usize) -> f64 {
     let terms: Vec<f64> = result
@@ -198,12 +215,9 @@ fn noisy_spectra_are_debiased() {
 #[test]
 fn runs_are_deterministic_given_the_seed() {
     let config = paper(PhaseLaw::Linear, 2, None, 3);
-    let (mut a, mut b) = (run(&config).unwrap(), run(&config).unwrap());
-    a.summary.elapsed_s = 0.0;
-    b.summary.elapsed_s = 0.0;
+    let (a, b) = (run_untimed(&config), run_untimed(&config));
     assert_eq!(a, b);
-    let mut c = run(&McConfig { seed: 2, ..config }).unwrap();
-    c.summary.elapsed_s = 0.0;
+    let c = run_untimed(&McConfig { seed: 2, ..config });
     assert_ne!(a, c);
 }
 
@@ -211,33 +225,20 @@ fn runs_are_deterministic_given_the_seed() {
 fn other_schemes_and_options_give_finite_results() {
     let base = paper(PhaseLaw::Linear, 2, None, 2);
     let configs = [
-        McConfig {
-            phase_scheme: PhaseScheme::Affine,
-            n_horns: 9,
-            ..base.clone()
-        },
-        McConfig {
-            phase_scheme: PhaseScheme::Random,
-            n_horns: 9,
-            ..base.clone()
-        },
-        McConfig {
-            auto_terms: true,
-            ..base.clone()
-        },
-        McConfig {
-            beam_frequency_scaling: true,
-            ..base.clone()
-        },
-        McConfig {
-            bandpass: Bandpass::TopHat { bandwidth: 0.25 },
-            phase_range_turns: 2.5,
-            ..base.clone()
-        },
-        McConfig {
-            phase_law: PhaseLaw::tabulated(vec![0.5, 1.0, 1.5], vec![0.4, 1.0, 1.7]).unwrap(),
-            ..base.clone()
-        },
+        with(&base, |c| {
+            (c.phase_scheme, c.n_horns) = (PhaseScheme::Affine, 9);
+        }),
+        with(&base, |c| {
+            (c.phase_scheme, c.n_horns) = (PhaseScheme::Random, 9);
+        }),
+        with(&base, |c| c.auto_terms = true),
+        with(&base, |c| c.beam_frequency_scaling = true),
+        with(&base, |c| {
+            (c.bandpass, c.phase_range_turns) = (Bandpass::TopHat { bandwidth: 0.25 }, 2.5);
+        }),
+        with(&base, |c| {
+            c.phase_law = PhaseLaw::tabulated(vec![0.5, 1.0, 1.5], vec![0.4, 1.0, 1.7]).unwrap();
+        }),
     ];
     for config in configs {
         let r = run(&config).unwrap_or_else(|e| panic!("{config:?}: {e}"));
@@ -265,29 +266,15 @@ fn constant_law_is_exact_for_every_scheme_and_option() {
         ..McConfig::default()
     };
     let configs = [
-        McConfig {
-            auto_terms: true,
-            ..base.clone()
-        },
-        McConfig {
-            beam_frequency_scaling: true,
-            ..base.clone()
-        },
-        McConfig {
-            bandpass: Bandpass::TopHat { bandwidth: 0.3 },
-            ..base.clone()
-        },
-        McConfig {
-            phase_scheme: PhaseScheme::Affine,
-            n_horns: 9,
-            n_phases: 7,
-            ..base.clone()
-        },
-        McConfig {
-            phase_scheme: PhaseScheme::Random,
-            n_horns: 9,
-            ..base.clone()
-        },
+        with(&base, |c| c.auto_terms = true),
+        with(&base, |c| c.beam_frequency_scaling = true),
+        with(&base, |c| c.bandpass = Bandpass::TopHat { bandwidth: 0.3 }),
+        with(&base, |c| {
+            (c.phase_scheme, c.n_horns, c.n_phases) = (PhaseScheme::Affine, 9, 7);
+        }),
+        with(&base, |c| {
+            (c.phase_scheme, c.n_horns) = (PhaseScheme::Random, 9);
+        }),
     ];
     for config in configs {
         let s = run(&config).unwrap().summary;
@@ -306,127 +293,44 @@ fn constant_law_is_exact_for_every_scheme_and_option() {
 
 #[test]
 fn bad_configurations_are_rejected_before_any_work() {
-    let cases: Vec<(McConfig, &str)> = vec![
+    // Each change of the default configuration, and the parameter its error names.
+    let cases: [(Change, &str); 15] = [
+        (|c| c.n_samples = SampleCount::Absolute(100), "n_samples"),
+        (|c| c.n_samples = SampleCount::Factor(0.5), "n_samples"),
+        (|c| c.n_phases = 1, "n_phases"),
+        (|c| c.n_horns = 15, "n_horns"),
+        (|c| c.n_horns = 1, "n_horns"),
+        (|c| c.fwhm_deg = -1.0, "fwhm_deg"),
         (
-            McConfig {
-                n_samples: SampleCount::Absolute(100),
-                ..McConfig::default()
-            },
-            "n_samples",
-        ),
-        (
-            McConfig {
-                n_samples: SampleCount::Factor(0.5),
-                ..McConfig::default()
-            },
-            "n_samples",
-        ),
-        (
-            McConfig {
-                n_phases: 1,
-                ..McConfig::default()
-            },
-            "n_phases",
-        ),
-        (
-            McConfig {
-                n_horns: 15,
-                ..McConfig::default()
-            },
-            "n_horns",
-        ),
-        (
-            McConfig {
-                n_horns: 1,
-                ..McConfig::default()
-            },
-            "n_horns",
-        ),
-        (
-            McConfig {
-                fwhm_deg: -1.0,
-                ..McConfig::default()
-            },
-            "fwhm_deg",
-        ),
-        (
-            McConfig {
-                bandpass: Bandpass::Gaussian { bandwidth: 3.0 },
-                ..McConfig::default()
-            },
+            |c| c.bandpass = Bandpass::Gaussian { bandwidth: 3.0 },
             "bandpass",
         ),
+        (|c| c.n_subbands = 0, "n_subbands"),
         (
-            McConfig {
-                n_subbands: 0,
-                ..McConfig::default()
-            },
-            "n_subbands",
-        ),
-        (
-            McConfig {
-                n_subbands: 5,
-                n_freq: 3,
-                phase_law: PhaseLaw::Linear,
-                ..McConfig::default()
-            },
+            |c| (c.n_subbands, c.n_freq, c.phase_law) = (5, 3, PhaseLaw::Linear),
             "n_freq",
         ),
+        (|c| c.n_subbands = 3, "n_subbands"),
+        (|c| c.n_maps = 0, "n_maps"),
         (
-            McConfig {
-                n_subbands: 3,
-                ..McConfig::default()
-            },
-            "n_subbands",
-        ),
-        (
-            McConfig {
-                n_maps: 0,
-                ..McConfig::default()
-            },
-            "n_maps",
-        ),
-        (
-            McConfig {
-                phase_scheme: PhaseScheme::Affine,
-                n_phases: 5,
-                ..McConfig::default()
-            },
+            |c| (c.phase_scheme, c.n_phases) = (PhaseScheme::Affine, 5),
             "n_phases",
         ),
+        (|c| c.horn_spacing_lambda = f64::NAN, "horn_spacing_lambda"),
+        (|c| c.net_uk_sqrt_s = Some(0.0), "net_uk_sqrt_s"),
         (
-            McConfig {
-                horn_spacing_lambda: f64::NAN,
-                ..McConfig::default()
-            },
-            "horn_spacing_lambda",
-        ),
-        (
-            McConfig {
-                net_uk_sqrt_s: Some(0.0),
-                ..McConfig::default()
-            },
-            "net_uk_sqrt_s",
-        ),
-        (
-            McConfig {
-                cl_file: Some("/nonexistent_lensedCls.dat".into()),
-                ..McConfig::default()
-            },
+            |c| c.cl_file = Some("/nonexistent_lensedCls.dat".into()),
             "cl_file",
         ),
     ];
-    for (config, parameter) in cases {
+    for (change, parameter) in cases {
+        let config = with(&McConfig::default(), change);
         let err = run(&config).expect_err(parameter);
         assert_eq!(err.parameter(), Some(parameter), "{err}");
         assert!(!err.to_string().is_empty());
     }
     // Two phase values: every sine vanishes, so the Im columns do: singular.
-    let err = run(&McConfig {
-        n_phases: 2,
-        ..McConfig::default()
-    })
-    .unwrap_err();
+    let err = run(&with(&McConfig::default(), |c| c.n_phases = 2)).unwrap_err();
     assert!(
         matches!(
             err,

@@ -1,0 +1,92 @@
+//! Helpers shared by the end-to-end tests of the `bbi` binary (`tests/*.rs`): running it,
+//! reading its output, and per-test scratch folders.
+
+// Each test file compiles its own copy of this module and uses only some of the helpers
+// (`eval` and `mc` need no scratch folders or smoke spec): what one file leaves unused is
+// used by another, not dead.
+#![allow(dead_code)]
+
+use std::ops::Deref;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The `bbi` binary under test.
+pub const BBI: &str = env!("CARGO_BIN_EXE_bbi");
+
+/// The smoke sweep spec of the repository (32 points, a few seconds in a debug build).
+pub const SMOKE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/sweeps/smoke.toml");
+
+/// `bbi` ready to take arguments, with the git commit it records in the tables fixed to
+/// `e2e-test-sha`, so that the tables do not depend on the state of the checkout.
+pub fn command() -> Command {
+    let mut command = Command::new(BBI);
+    command.env("BBI_GIT_SHA", "e2e-test-sha");
+    command
+}
+
+/// Runs `bbi args` to completion and returns its exit status and output.
+pub fn bbi(args: &[&str]) -> Output {
+    command().args(args).output().expect("bbi runs")
+}
+
+/// Runs `bbi args` and asserts that it exits with 0 (the failure shows its stderr).
+pub fn run_ok(args: &[&str]) -> Output {
+    let out = bbi(args);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{args:?}: {}",
+        text(&out.stderr)
+    );
+    out
+}
+
+/// Output bytes as text (invalid UTF-8 replaced, so that a failure message still prints).
+pub fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// A path as a command-line argument (the test folders are UTF-8).
+pub fn path_str(path: &Path) -> &str {
+    path.to_str().expect("UTF-8 path")
+}
+
+/// A fresh, empty folder `bbi-e2e-<test file>-<name>-<pid>` in the system's temporary
+/// folder: `name` tells the tests of one file apart, the process id concurrent runs.
+pub fn scratch(name: &str) -> Scratch {
+    let dir = std::env::temp_dir().join(format!(
+        "bbi-e2e-{}-{name}-{}",
+        env!("CARGO_CRATE_NAME"),
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("creating {}: {e}", dir.display()));
+    Scratch(dir)
+}
+
+/// A test's scratch folder (see [`scratch`]), derefs to its path. Removed when dropped at
+/// the end of a passing test; kept when the test panics, for a look at what it holds.
+#[must_use = "the folder is removed when the guard is dropped"]
+pub struct Scratch(PathBuf);
+
+impl Deref for Scratch {
+    type Target = Path;
+
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        self
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if !std::thread::panicking() {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
