@@ -240,7 +240,7 @@ fn approximate_symmetric_bands_have_no_centroid_shift_but_refined_ones_do() {
         KernelModel::Refined,
     )
     .unwrap();
-    // The refined window moves by a small fraction of ℓ (paper Fig. 4 left).
+    // The refined window moves by a small fraction of ℓ (paper Fig. 3 left).
     assert!(refined.iter().all(|r| r.ell_centroid_shift.abs() > 1e-4 && r.ell_centroid_shift.abs() < 0.05 * r.ell));
 }
 
@@ -734,7 +734,7 @@ fn kernel_profiles_are_normalised_to_the_monochromatic_peak() {
         let k1 = kappa1_gaussian(inst.beam.omega_sr, 0.2, ell);
         assert!((at("monochromatic") - 1.0).abs() < 1e-15);
         assert!((at("approximate") - 1.0 / k1).abs() < 1e-14);
-        // Paper Fig. 3: refined and approximate kernels differ little.
+        // Paper Fig. 2: refined and approximate kernels differ little.
         assert!(
             (at("refined") * k1 - 1.0).abs() < 0.05,
             "ℓ={ell}: {}",

@@ -27,7 +27,7 @@ pub struct Invocation {
 }
 
 impl ReportOptions {
-    /// Defaults: ℓ = 100 (the paper's Fig. 3 right) and leakage 1e-3.
+    /// Defaults: ℓ = 100 (the paper's Fig. 4 right) and leakage 1e-3.
     pub fn new(invocation: Invocation) -> Self {
         Self {
             reference_ell: 100.0,

@@ -1,4 +1,6 @@
 //! Sections 2–4: smearing penalty (paper Figs. 3–4), kernels (Fig. 2), sub-band inefficiency.
+//! Figure numbers follow the order of the paper's LaTeX source: Fig. 3 is κ1 and the
+//! ℓ-centroid shift (`fig:lshift-kappa`), Fig. 4 the smearing penalty (`fig:spf`).
 
 use polars::prelude::*;
 
@@ -10,7 +12,7 @@ use crate::error::Result;
 use crate::format::{pct, sig};
 use crate::plot::{Axis, HLine, INK, Plot, Rgb, Series, Stroke, palette};
 
-/// Gaussian bands dashed, top-hat solid (the paper's Fig. 4 convention); solid when only
+/// Gaussian bands dashed, top-hat solid (the paper's Fig. 3 convention); solid when only
 /// one band shape was swept.
 fn band_stroke(b: &Builder, bandpass: &str) -> Stroke {
     let shapes = b.param(c::BANDPASS).map_or(1, |p| p.values.len());
@@ -302,7 +304,7 @@ pub(crate) fn smearing(b: &mut Builder) -> Result<Section> {
         &mut s,
         "ksp",
         &ksp,
-        format!("Paper Fig. 3 left. One curve per bandwidth b = Δν/ν0.{style_note} {slice}"),
+        format!("Paper Fig. 4 left. One curve per bandwidth b = Δν/ν0.{style_note} {slice}"),
     )?;
 
     let noise = noise_rows(b)?.unwrap_or_default();
@@ -357,7 +359,7 @@ pub(crate) fn smearing(b: &mut Builder) -> Result<Section> {
         "tradeoff",
         &trade,
         format!(
-            "Paper Fig. 3 right. Wider bands lower the photon noise as 1/b but smear more (K_sp); \
+            "Paper Fig. 4 right. Wider bands lower the photon noise as 1/b but smear more (K_sp); \
              black dots mark the minimum of each curve.{beams_note} {}",
             b.slice_text(&NOISE_FREE)
         ),
@@ -373,7 +375,7 @@ pub(crate) fn smearing(b: &mut Builder) -> Result<Section> {
         &mut s,
         "kappa1",
         &kappa,
-        format!("Paper Fig. 4 right.{style_note} {slice}"),
+        format!("Paper Fig. 3 right.{style_note} {slice}"),
     )?;
 
     // The centroid shift is a refined-kernel quantity (0 for kernel_model = approximate):
@@ -406,12 +408,12 @@ pub(crate) fn smearing(b: &mut Builder) -> Result<Section> {
             &mut s,
             "ell-shift",
             &shift,
-            format!("Paper Fig. 4 left, from the refined kernel.{style_note} {slice}"),
+            format!("Paper Fig. 3 left, from the refined kernel.{style_note} {slice}"),
         )?;
         "the refined kernel (black-body weighting across the band) moves the multipole each \
          baseline actually measures by the plotted Δℓ."
     } else {
-        "the ℓ-centroid shift (paper Fig. 4 left) needs points with kernel_model = \"refined\", \
+        "the ℓ-centroid shift (paper Fig. 3 left) needs points with kernel_model = \"refined\", \
          which this sweep does not have."
     };
 
