@@ -102,8 +102,10 @@ fn default_uv_step() -> f64 {
 }
 
 impl Default for McConfig {
-    /// The paper's §5 instrument: 4×4 horns 8 λ0 apart (ℓ from 50 to 213), 15° FWHM,
-    /// 90 GHz, 20% Gaussian band, achromatic shifters with 15 phase values in one turn,
+    /// The paper's §5 instrument: 4×4 horns 8 λ0 apart (ℓ from 50 to 213; the paper gives
+    /// no spacing), 15° FWHM, 90 GHz, 20% Gaussian band, achromatic shifters with 15 phase
+    /// values in one turn (the paper uses 12 for its constant-law run, 15 for the extended
+    /// matrix; one default serves both),
     /// the coherent scheme, N_d = 4× unknowns, 32 frequency nodes, 100 noise-free maps.
     fn default() -> Self {
         Self {
@@ -297,7 +299,10 @@ pub struct McSummary {
     pub rel_err_ee: f64,
     /// Mean |relative error| over ℓ bins, BB.
     pub rel_err_bb: f64,
-    /// Expected scatter 1/√N_maps.
+    /// Expected scatter 1/√N_maps of one class's estimate (the scale the issue's
+    /// acceptance uses). The per-bin rows of [`SpectrumRow`] are tighter,
+    /// 1/√(N_maps · classes in bin), and `rel_err_*` average |error| over bins: compare
+    /// `rel_err_*` with this value as an upper scale, not as a 1σ.
     pub rel_err_expected: f64,
     /// Wall time of the run in s.
     pub elapsed_s: f64,
@@ -323,7 +328,10 @@ pub struct McSummary {
 pub struct SpectrumRow {
     /// `monochromatic`, `extended` or `full`.
     pub reconstruction: String,
-    /// `TT`, `EE` or `BB`.
+    /// `TT`, `EE` or `BB` (E/B visibilities rotated by 2φ at each class's angle). The
+    /// finite kernel mixes E into B: the BB weight W_β is the full expected |V_B|²
+    /// (E→B part included) over C_BB, so Ĉ_BB is unbiased but its scatter at low ℓ is
+    /// mostly E power (about 60% of W_BB at ℓ = 50, 16% at ℓ = 213, 15° beam).
     pub spectrum: String,
     /// Bin centre ℓ.
     pub ell: f64,
