@@ -3,6 +3,7 @@
 use std::fmt::Write as _;
 use std::process::Output;
 
+use bbi_sim::McConfig;
 use serde_json::Value;
 
 mod common;
@@ -109,11 +110,138 @@ fn table_is_the_default_format() {
     let out = bbi(&["--n-maps", "1", "--spectra"]);
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    assert!(
-        text.starts_with("reconstruction     monochromatic"),
-        "{text}"
-    );
+    // A `#` header echoing the configuration, then the summary fields.
+    assert!(text.starts_with("# seed                1\n"), "{text}");
+    for line in [
+        "# n_horns             16\n",
+        "# fwhm_deg            15\n",
+        "# nu0_ghz             90\n",
+        "# bandwidth           0.2\n",
+        "# bandpass            gaussian\n",
+        "# phase_law           constant\n",
+        "# n_subbands          1\n",
+        "# reconstruction      monochromatic\n",
+        "# n_phases            15\n",
+        "# n_maps              1\n",
+        "# n_freq              32\n",
+        "# net_uk_sqrt_s       none\n",
+        "\nn_unknowns         192\n",
+    ] {
+        assert!(text.contains(line), "{line:?} in {text}");
+    }
     assert!(text.contains("leakage") && text.contains("cl_rec_uk2"));
+}
+
+#[test]
+fn help_shows_every_default_from_the_library_and_explains_the_fields() {
+    let out = run_ok(&["mc", "--help"]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    // One block per option, up to the next option line.
+    let block = |flag: &str| -> String {
+        let start = text
+            .find(&format!("      {flag} <"))
+            .unwrap_or_else(|| panic!("{flag} in {text}"));
+        let rest = &text[start + flag.len() + 6..];
+        rest[..rest.find("\n      --").unwrap_or(rest.len())].to_owned()
+    };
+    let d = McConfig::default();
+    for (flag, default) in [
+        ("--n-horns", d.n_horns.to_string()),
+        ("--horn-spacing-lambda", d.horn_spacing_lambda.to_string()),
+        ("--fwhm-deg", d.fwhm_deg.to_string()),
+        ("--nu0-ghz", d.nu0_ghz.to_string()),
+        ("--bandwidth", d.bandpass.bandwidth().to_string()),
+        ("--n-subbands", d.n_subbands.to_string()),
+        ("--n-phases", d.n_phases.to_string()),
+        ("--phase-range-turns", d.phase_range_turns.to_string()),
+        ("--n-maps", d.n_maps.to_string()),
+        ("--seed", d.seed.to_string()),
+        ("--n-freq", d.n_freq.to_string()),
+        ("--sample-time-s", d.sample_time_s.to_string()),
+        ("--uv-step", d.uv_step.to_string()),
+    ] {
+        let help = block(flag);
+        assert!(
+            help.contains(&format!("[default: {default}]")),
+            "{flag}: {help}"
+        );
+    }
+    for flag in [
+        "--reconstruction",
+        "--net-uk-sqrt-s",
+        "--cl-file",
+        "--n-samples-factor",
+    ] {
+        assert!(block(flag).contains("[default: "), "{flag}");
+    }
+    for needle in [
+        "leakage",
+        "rel_err_tt/ee/bb  mean |Ĉ_ℓ/C_ℓ − 1| over the ℓ bins",
+        "rel_err_expected  1/√N_maps",
+        "pol_power_bias",
+        "vis_rel_err_i",
+        "vis_rel_err_pol",
+        "condition_number",
+        "sigma_vis_uk_sr",
+        "FWHM of the power pattern",
+        "wavelengths λ0",
+        "phases     in turns",
+        "bbi mc --n-horns 16 --fwhm-deg 15 --nu0-ghz 90 --bandwidth 0.2 --phase-law linear",
+    ] {
+        assert!(text.contains(needle), "{needle:?} in --help");
+    }
+}
+
+#[test]
+fn json_echoes_the_configuration_it_ran() {
+    let v = json(&[
+        "--n-maps",
+        "1",
+        "--n-horns",
+        "4",
+        "--phase-law",
+        "linear",
+        "--n-subbands",
+        "2",
+        "--n-freq",
+        "8",
+        "--phase-range-turns",
+        "2",
+        "--seed",
+        "7",
+        "--net-uk-sqrt-s",
+        "300",
+        "--sample-time-s",
+        "0.5",
+        "--bandpass",
+        "tophat",
+        "--bandwidth",
+        "0.25",
+    ]);
+    let c = &v["config"];
+    for (key, expected) in [
+        ("seed", Value::from(7)),
+        ("n_horns", 4.into()),
+        ("fwhm_deg", 15.0.into()),
+        ("nu0_ghz", 90.0.into()),
+        ("bandwidth", 0.25.into()),
+        ("bandpass", "tophat".into()),
+        ("phase_law", "linear".into()),
+        ("n_subbands", 2.into()),
+        ("reconstruction", "extended".into()),
+        ("n_phases", 15.into()),
+        ("n_maps", 1.into()),
+        ("phase_range_turns", 2.0.into()),
+        ("n_freq", 8.into()),
+        ("net_uk_sqrt_s", 300.0.into()),
+        ("sample_time_s", 0.5.into()),
+    ] {
+        assert_eq!(c[key], expected, "{key} in {c}");
+    }
+    // The summary keys stay at the top level.
+    assert_eq!(v["reconstruction"], "extended");
+    assert_eq!(v["n_unknowns"], (2 * 2 + 6) * 4);
+    assert!(v["sigma_vis_uk_sr"].as_f64().unwrap() > 0.0);
 }
 
 #[test]
@@ -133,13 +261,105 @@ fn bad_arguments_exit_2_with_one_line_naming_the_argument() {
             "--n-phases",
         ),
     ] {
-        let out = bbi(args);
-        assert_eq!(out.status.code(), Some(2), "{args:?}");
-        assert!(out.stdout.is_empty(), "{args:?}");
-        let err = String::from_utf8(out.stderr).unwrap();
-        assert_eq!(err.lines().count(), 1, "{err}");
-        assert!(err.contains(flag), "{args:?}: {err}");
+        usage_error(args, flag);
     }
+}
+
+/// Asserts that `bbi mc args` is a usage error: exit 2, nothing on stdout, one line on
+/// stderr naming `flag`; returns that line.
+fn usage_error(args: &[&str], flag: &str) -> String {
+    let out = bbi(args);
+    assert_eq!(out.status.code(), Some(2), "{args:?}");
+    assert!(out.stdout.is_empty(), "{args:?}");
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.starts_with(&format!("error: {flag}")),
+        "{args:?}: {err}"
+    );
+    err
+}
+
+#[test]
+fn non_finite_values_are_rejected_as_such() {
+    for (args, flag) in [
+        (&["--nu0-ghz", "inf"][..], "--nu0-ghz"),
+        (&["--fwhm-deg", "inf"][..], "--fwhm-deg"),
+        (&["--bandwidth", "NaN"][..], "--bandwidth"),
+        (&["--n-samples-factor", "inf"][..], "--n-samples-factor"),
+        (
+            &["--horn-spacing-lambda", "inf"][..],
+            "--horn-spacing-lambda",
+        ),
+    ] {
+        let err = usage_error(args, flag);
+        assert!(err.contains("must be finite and > 0"), "{err}");
+    }
+}
+
+#[test]
+fn one_row_bandpass_table_says_how_many_rows_it_needs() {
+    let dir = scratch("one-row");
+    let path = dir.join("band.txt");
+    std::fs::write(&path, "# GHz weight\n90 1\n").unwrap();
+    let err = usage_error(&["--bandpass", path_str(&path)], "--bandpass");
+    assert!(
+        err.trim_end()
+            .ends_with("invalid bandpass table: needs at least 2 rows, found 1"),
+        "{err}"
+    );
+}
+
+#[test]
+fn sample_time_needs_photon_noise() {
+    let err = usage_error(
+        &["--n-maps", "1", "--sample-time-s", "2"],
+        "--sample-time-s",
+    );
+    assert!(err.contains("only applies with --net-uk-sqrt-s"), "{err}");
+    let v = json(&[
+        "--n-maps",
+        "1",
+        "--sample-time-s",
+        "2",
+        "--net-uk-sqrt-s",
+        "300",
+    ]);
+    assert_eq!(v["config"]["sample_time_s"], 2.0);
+}
+
+#[test]
+fn too_few_frequency_nodes_are_rejected_with_the_reason() {
+    for n in ["1", "3"] {
+        let err = usage_error(&["--n-maps", "1", "--n-freq", n], "--n-freq");
+        assert!(err.contains("at least 4 nodes"), "{err}");
+    }
+    assert_eq!(
+        json(&["--n-maps", "1", "--n-freq", "4"])["config"]["n_freq"],
+        4
+    );
+}
+
+#[test]
+fn singular_sub_band_matrix_blames_sub_bands_versus_bandwidth() {
+    let args = [
+        "--n-maps",
+        "1",
+        "--phase-law",
+        "linear",
+        "--n-subbands",
+        "8",
+        "--bandwidth",
+        "0.1",
+    ];
+    let err = usage_error(&args, "--n-subbands/--bandwidth");
+    assert!(err.contains("singular design matrix"), "{err}");
+    assert!(err.contains("8 sub-bands of the b = 0.1 band"), "{err}");
+    // Without sub-bands the hint stays on the phase sequence.
+    usage_error(
+        &["--n-phases", "2"],
+        "--n-phases/--n-samples/--phase-range-turns",
+    );
 }
 
 #[test]

@@ -64,30 +64,25 @@ fn smoke_report_of_merged_and_sharded_runs() {
     assert!(md.contains("](fig5-leakage.svg)"));
     assert!(report.join("fig5-leakage.svg").is_file());
 
-    // The same sweep run as two shards, reported from the folder holding them.
-    let shards = base.join("shards");
-    run_ok(&[
-        "sweep",
-        SMOKE,
-        "--shard",
-        "0/2",
-        "--out",
-        path_str(&shards.join("a")),
-        "--quiet",
-    ]);
-    run_ok(&[
-        "sweep",
-        SMOKE,
-        "--shard",
-        "1/2",
-        "--out",
-        path_str(&shards.join("b")),
-        "--quiet",
-    ]);
+    // The same sweep run as two shards into `<results>/shards/<i>` (the `bbi slurm`
+    // layout), reported from the sweep folder.
+    let sweep_dir = base.join("sharded");
+    let shards = sweep_dir.join("shards");
+    for (i, shard) in ["0/2", "1/2"].into_iter().enumerate() {
+        run_ok(&[
+            "sweep",
+            SMOKE,
+            "--shard",
+            shard,
+            "--out",
+            path_str(&shards.join(i.to_string())),
+            "--quiet",
+        ]);
+    }
     let sharded = base.join("report-sharded");
     run_ok(&[
         "report",
-        path_str(&shards),
+        path_str(&sweep_dir),
         "--out",
         path_str(&sharded),
         "--dump-context",
@@ -103,6 +98,28 @@ fn smoke_report_of_merged_and_sharded_runs() {
         context_without_provenance(&report),
     );
     assert!(a == b, "the sharded report differs from the merged one");
+
+    // Another sweep (same grid, another seed: another spec hash) is refused beside it.
+    let other_spec = base.join("other.toml");
+    let spec_text = std::fs::read_to_string(SMOKE).unwrap();
+    std::fs::write(&other_spec, spec_text.replacen("seed = 7", "seed = 8", 1)).unwrap();
+    let other = base.join("other");
+    run_ok(&[
+        "sweep",
+        path_str(&other_spec),
+        "--out",
+        path_str(&other),
+        "--quiet",
+    ]);
+    let out = bbi(&["report", path_str(&results), path_str(&other)]);
+    assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+    assert!(out.stdout.is_empty());
+    let err = text(&out.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("different sweeps") && err.contains(path_str(&other)),
+        "{err}"
+    );
 }
 
 #[test]

@@ -65,12 +65,14 @@ fn dry_run_writes_and_prints_self_contained_scripts() {
     // Absolute paths: the jobs run from any working directory.
     let spec = fs::canonicalize(SMOKE).unwrap();
     assert!(array.contains(&format!(
-        "{BBI} sweep {} --shard \"$i/4\" --out {}/shards/\"$i\" --resume --quiet --threads 2\n",
+        "{BBI} sweep {} --shard \"$i/4\" --out {}/shards/\"$i\" --resume --quiet --threads 2 || status=$?\n",
         spec.display(),
         out.display()
     )));
     assert!(merge.contains(&format!("{BBI} merge ")));
-    assert!(merge.contains(&format!(" --out {}\n", out.display())));
+    // Failed points (exit code 3) do not stop the report.
+    assert!(merge.contains(&format!(" --out {} || status=$?\n", out.display())));
+    assert!(merge.contains("if [ \"$status\" -eq 3 ]; then\n"));
     assert!(merge.contains(&format!(
         "{BBI} report {} --out {}/report\n",
         out.display(),

@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use bbi_sweep::schema::{Table, col};
-use bbi_sweep::table_fingerprint;
+use bbi_sweep::{Manifest, RunRecord, shell_join, table_fingerprint};
 
 mod common;
 use common::{SMOKE, bbi, command, path_str, run_ok, scratch, text};
@@ -37,6 +37,20 @@ fn assert_same(a: &Path, b: &Path) {
     }
     let fp = |d: &Path| table_fingerprint(&d.join("points.parquet"), &[col::ELAPSED_S]).unwrap();
     assert_eq!(fp(a), fp(b));
+}
+
+/// The runs recorded in `dir/sweep.json`.
+fn runs(dir: &Path) -> Vec<RunRecord> {
+    Manifest::read(dir).unwrap().unwrap().runs
+}
+
+/// The element of the JSON array `list` whose `key` is `value`.
+fn find<'a>(list: &'a serde_json::Value, key: &str, value: &str) -> &'a serde_json::Value {
+    let items = list.as_array().unwrap();
+    items
+        .iter()
+        .find(|x| x[key] == value)
+        .unwrap_or_else(|| panic!("no {key} = {value} in {list}"))
 }
 
 #[test]
@@ -102,6 +116,18 @@ fn threads_do_not_change_the_results_and_python_reads_them() {
     assert!(text(&again.stderr).contains("--resume"));
     let resumed = run_ok(&["sweep", SMOKE, "--resume", "--out", path_str(&a)]);
     assert!(text(&resumed.stdout).contains("(0 run, 32 resumed)"));
+    // The first run and the resume are recorded, with the binary's own command line.
+    let r = runs(&a);
+    assert_eq!(r.len(), 2, "{r:?}");
+    let first_args = shell_join(["sweep", SMOKE, "--threads", "1", "--out", path_str(&a)]);
+    assert!(r[0].command_line.ends_with(&first_args), "{r:?}");
+    assert!(
+        r[1].command_line
+            .ends_with(&format!("--resume --out {}", path_str(&a)))
+    );
+    assert_eq!((r[0].threads, r[0].points_run, r[1].points_run), (1, 32, 0));
+    assert!(r[1].threads >= 1 && r.iter().all(|x| x.shard.is_none() && !x.interrupted));
+    assert!(r[0].started_at <= r[1].started_at && r[0].started_at.ends_with('Z'));
     // A changed spec is not resumed.
     let changed = a.join("changed.toml");
     let spec = std::fs::read_to_string(SMOKE)
@@ -242,6 +268,37 @@ fn shards_merge_into_the_single_run() {
     let out = run_ok(&args);
     assert!(text(&out.stdout).contains("merged 3 folders: 32 points"));
     assert_same(&single, &merged);
+    // The merged folder lists the shards' runs, and its report shows them.
+    let shards: Vec<String> = runs(&merged)
+        .into_iter()
+        .map(|r| format!("{} {}", r.shard.unwrap_or_default(), r.points_run))
+        .collect();
+    assert_eq!(shards, ["0/3 11", "1/3 11", "2/3 10"]);
+    let report = base.join("report");
+    run_ok(&[
+        "report",
+        path_str(&merged),
+        "--out",
+        path_str(&report),
+        "--dump-context",
+    ]);
+    let ctx: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("context.json")).unwrap())
+            .unwrap();
+    let prov = find(&ctx["sections"], "id", "provenance");
+    let table = find(&prov["tables"], "caption", "Sweep runs (from sweep.json)");
+    let rows = table["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 3, "{table}");
+    let mut shown: Vec<String> = rows
+        .iter()
+        .map(|row| format!("{} {}", row[0].as_str().unwrap(), row[6].as_str().unwrap()))
+        .collect();
+    shown.sort();
+    assert_eq!(shown, ["0/3 11", "1/3 11", "2/3 10"]);
+    assert!(
+        rows.iter()
+            .all(|row| row[3].as_str().unwrap().contains(" --shard "))
+    );
     let missing = bbi(&[
         "merge",
         &shard_dirs[0],
@@ -323,7 +380,76 @@ fn sigterm_keeps_completed_points_and_resume_finishes() {
     assert!(s.contains("sweep slow: 40 points"), "{s}");
     assert!(!s.contains(" 0 resumed"), "{s}");
     assert!(!parts.exists());
+    // The interrupted run is recorded with the points it kept; the resume ran the rest.
+    let r = runs(&out);
+    let did: Vec<(bool, u64)> = r.iter().map(|x| (x.interrupted, x.points_run)).collect();
+    assert_eq!(did.len(), 2, "{r:?}");
+    assert_eq!(
+        (did[0].0, did[1].0, did[0].1 + did[1].1),
+        (true, false, 40),
+        "{r:?}"
+    );
+    assert!(did[0].1 > 0, "{r:?}");
     let reference = dir.join("ref");
     run_ok(&["sweep", spec_s, "--quiet", "--out", path_str(&reference)]);
     assert_same(&reference, &out);
+}
+
+/// `bbi.git_sha` of the tables in `dir`.
+fn recorded_git_sha(dir: &Path) -> Option<String> {
+    let file = std::fs::File::open(dir.join("points.parquet")).unwrap();
+    let reader =
+        parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file).unwrap();
+    let kv = reader.metadata().file_metadata().key_value_metadata()?;
+    kv.iter()
+        .find(|x| x.key == "bbi.git_sha")
+        .and_then(|x| x.value.clone())
+}
+
+#[test]
+fn git_sha_is_the_commit_the_binary_was_built_from() {
+    // An empty shard: the tables are written without computing a point.
+    let dir = scratch("git-sha");
+    let built = dir.join("built");
+    // No git at run time (empty PATH, outside the checkout): the commit is still known.
+    let o = Command::new(common::BBI)
+        .args(["sweep", SMOKE, "--shard", "40/64", "--quiet", "--out"])
+        .arg(&built)
+        .env_remove("BBI_GIT_SHA")
+        .env("PATH", "")
+        .current_dir(&*dir)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", text(&o.stderr));
+    let head = Command::new("git")
+        .args(["-C", env!("CARGO_MANIFEST_DIR"), "rev-parse", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| text(&o.stdout).trim().to_owned());
+    let sha = recorded_git_sha(&built);
+    let manifest = Manifest::read(&built).unwrap().unwrap();
+    assert_eq!(manifest.git_sha, sha);
+    match head {
+        Some(head) => {
+            let sha = sha.expect("bbi.git_sha is recorded");
+            assert!(
+                sha == head || sha == format!("{head}-dirty"),
+                "{sha} is not HEAD ({head})"
+            );
+        }
+        None => eprintln!("SKIPPED: git_sha value check (no git repository at test time)"),
+    }
+    // BBI_GIT_SHA overrides the embedded commit.
+    let fixed = dir.join("fixed");
+    run_ok(&[
+        "sweep",
+        SMOKE,
+        "--shard",
+        "40/64",
+        "--quiet",
+        "--out",
+        path_str(&fixed),
+    ]);
+    assert_eq!(recorded_git_sha(&fixed).as_deref(), Some("e2e-test-sha"));
 }

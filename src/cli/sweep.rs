@@ -8,8 +8,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
 use bbi_sweep::{
-    Grid, Observer, Provenance, RunOptions, Shard, Spec, SweepError, describe, estimate,
-    failure_report, run_sweep, validate_points,
+    Grid, Invocation, Observer, Provenance, RunOptions, Shard, Spec, SweepError, describe,
+    estimate, failure_report, run_sweep, validate_points,
 };
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -53,21 +53,14 @@ pub(super) fn classify(err: SweepError) -> anyhow::Error {
     }
 }
 
-/// Version and git commit recorded in the tables: `BBI_GIT_SHA` if set, else the
-/// commit of the source tree this binary was built from, when it is still a git checkout.
+/// Version and git commit recorded in the tables: `BBI_GIT_SHA` if set (the tests fix
+/// it), else the commit this binary was built from, embedded by `build.rs` (`-dirty` when
+/// the tree had changes; absent when it was built without git).
 fn provenance() -> Provenance {
     let git_sha = std::env::var("BBI_GIT_SHA")
         .ok()
         .filter(|s| !s.is_empty())
-        .or_else(|| {
-            let out = std::process::Command::new("git")
-                .args(["-C", env!("CARGO_MANIFEST_DIR"), "rev-parse", "HEAD"])
-                .stderr(std::process::Stdio::null())
-                .output()
-                .ok()?;
-            let sha = String::from_utf8(out.stdout).ok()?.trim().to_owned();
-            (out.status.success() && !sha.is_empty()).then_some(sha)
-        });
+        .or_else(|| Some(env!("BBI_BUILD_GIT_SHA").to_owned()).filter(|s| !s.is_empty()));
     Provenance {
         version: env!("CARGO_PKG_VERSION").to_owned(),
         git_sha,
@@ -211,6 +204,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         resume: args.resume,
         shard: args.shard,
         provenance: provenance(),
+        invocation: Invocation::current(),
         cancel: Some(&CANCEL),
         observer: Some(&progress),
     };

@@ -167,7 +167,10 @@ impl Bandpass {
             return Err(table_error(0, "x and weight lengths differ"));
         }
         if x.len() < 2 {
-            return Err(table_error(0, format!("{} rows, need at least 2", x.len())));
+            return Err(table_error(
+                0,
+                format!("needs at least 2 rows, found {}", x.len()),
+            ));
         }
         if x.windows(2).any(|p| p[1] <= p[0]) || x[0] <= 0.0 {
             return Err(table_error(
@@ -479,7 +482,7 @@ pub fn convert_bandwidth(
         return Err(PhysicsError::OutOfRange {
             parameter: "bandwidth",
             value,
-            reason: "must be > 0",
+            reason: "must be finite and > 0",
         });
     }
     let paper = shape.bandwidth();

@@ -14,7 +14,7 @@ pub enum PhysicsError {
         reason: &'static str,
     },
     /// A tabulated bandpass or phase law that cannot be used.
-    #[error("invalid {what} table, line {line}: {reason}")]
+    #[error("invalid {what} table{}: {reason}", at_line(*line))]
     Table {
         /// `bandpass` or `phase law`.
         what: &'static str,
@@ -23,4 +23,13 @@ pub enum PhysicsError {
         /// What is wrong.
         reason: String,
     },
+}
+
+/// ", line N" for an error on one row; nothing for the table as a whole (line 0).
+fn at_line(line: usize) -> String {
+    if line == 0 {
+        String::new()
+    } else {
+        format!(", line {line}")
+    }
 }

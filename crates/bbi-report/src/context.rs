@@ -134,6 +134,8 @@ pub struct Figure {
     pub caption: String,
     /// The plotted numbers.
     pub table: Table,
+    /// Small tables shown under the figure (e.g. each curve's optimum).
+    pub tables: Vec<Table>,
 }
 
 /// A verbatim text block.

@@ -8,6 +8,9 @@ use polars::prelude::*;
 use crate::columns as c;
 use crate::error::{ReportError, Result};
 
+/// Sub-folder of a sweep folder holding its shards' results folders (`bbi slurm`).
+pub const SHARDS: &str = "shards";
+
 /// One of the results-store tables.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TableKind {
@@ -52,7 +55,9 @@ pub struct Dataset {
 
 impl Dataset {
     /// Finds the tables under `roots`: each root either holds the tables itself (a merged
-    /// dataset or one shard) or holds shard sub-folders that do.
+    /// dataset or one shard) or is a sweep folder whose `shards/*` sub-folders do (the
+    /// layout of `bbi slurm`). Refuses parts of different sweeps (different
+    /// `bbi.spec_hash`).
     pub fn open(roots: &[PathBuf]) -> Result<Self> {
         let mut parts = Vec::new();
         for root in roots {
@@ -65,8 +70,11 @@ impl Dataset {
             }
             parts.extend(found);
         }
+        parts.sort();
+        parts.dedup();
         let mut metadata = Vec::new();
         let mut spec_hashes: Vec<String> = Vec::new();
+        let mut part_hashes: Vec<String> = Vec::new();
         let mut written_at = None;
         for (i, part) in parts.iter().enumerate() {
             let points = part.join(TableKind::Points.file_name());
@@ -77,15 +85,24 @@ impl Dataset {
                 .map(|d| d.as_secs());
             written_at = written_at.max(modified);
             let kv = read_key_value_metadata(&points)?;
-            if let Some((_, hash)) = kv.iter().find(|(k, _)| k == c::META_SPEC_HASH)
-                && !spec_hashes.contains(hash)
-            {
+            let hash = kv
+                .iter()
+                .find(|(k, _)| k == c::META_SPEC_HASH)
+                .map_or_else(|| UNRECORDED.to_string(), |(_, h)| h.clone());
+            if !spec_hashes.contains(&hash) {
                 spec_hashes.push(hash.clone());
             }
+            part_hashes.push(hash);
             if i == 0 {
                 metadata = kv;
             }
         }
+        if spec_hashes.len() > 1 {
+            return Err(ReportError::MixedSweeps {
+                parts: mixed_listing(&parts, &part_hashes, &spec_hashes),
+            });
+        }
+        spec_hashes.retain(|h| h != UNRECORDED);
         Ok(Self {
             roots: roots.to_vec(),
             parts,
@@ -178,17 +195,53 @@ impl Dataset {
     }
 }
 
-/// `root` itself when it holds `points.parquet`, otherwise its sub-folders that do (sorted).
+/// The hash shown for a part whose tables do not record one.
+const UNRECORDED: &str = "no spec hash";
+
+/// Folders longest listed per spec hash in the mixed-sweeps error.
+const MAX_LISTED: usize = 3;
+
+/// `hash1 (12 chars): folder, folder (+N more); hash2: ...` for the mixed-sweeps error.
+fn mixed_listing(parts: &[PathBuf], part_hashes: &[String], hashes: &[String]) -> String {
+    hashes
+        .iter()
+        .map(|h| {
+            let folders: Vec<String> = parts
+                .iter()
+                .zip(part_hashes)
+                .filter(|(_, ph)| *ph == h)
+                .map(|(p, _)| p.display().to_string())
+                .collect();
+            let more = folders.len().saturating_sub(MAX_LISTED);
+            let listed = folders[..folders.len().min(MAX_LISTED)].join(", ");
+            let listed = if more > 0 {
+                format!("{listed} (+{more} more)")
+            } else {
+                listed
+            };
+            let short: String = h.chars().take(12).collect();
+            format!("{listed} [{short}]")
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// `root` itself when it holds `points.parquet`, otherwise the folders of `root/shards/`
+/// that do (sorted). No other sub-folder is searched.
 fn find_parts(root: &Path) -> Result<Vec<PathBuf>> {
     if root.join(TableKind::Points.file_name()).is_file() {
         return Ok(vec![root.to_path_buf()]);
     }
+    let shards = root.join(SHARDS);
+    if !shards.is_dir() {
+        return Ok(Vec::new());
+    }
     let io = |source| ReportError::Io {
-        path: root.to_path_buf(),
+        path: shards.clone(),
         source,
     };
     let mut parts = Vec::new();
-    for entry in std::fs::read_dir(root).map_err(io)? {
+    for entry in std::fs::read_dir(&shards).map_err(io)? {
         let path = entry.map_err(io)?.path();
         if path.join(TableKind::Points.file_name()).is_file() {
             parts.push(path);

@@ -6,10 +6,20 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
     /// The folder holds no results table, neither directly nor in shard sub-folders.
-    #[error("{path}: no results found (expected points.parquet in it or in its sub-folders)")]
+    #[error(
+        "{path}: no results found (expected points.parquet in it or in its shards/* sub-folders)"
+    )]
     NoResults {
         /// The folder given by the user.
         path: PathBuf,
+    },
+    /// The folders hold results of different sweeps (different `bbi.spec_hash`).
+    #[error(
+        "the folders hold different sweeps (bbi.spec_hash in brackets), report each separately: {parts}"
+    )]
+    MixedSweeps {
+        /// The folders grouped by spec hash.
+        parts: String,
     },
     /// The path given as a results folder is not a folder.
     #[error("{path}: not a folder (give a results folder, e.g. results/<sweep name>)")]
@@ -74,7 +84,10 @@ impl ReportError {
     pub fn is_bad_input(&self) -> bool {
         matches!(
             self,
-            Self::NoResults { .. } | Self::NotAFolder { .. } | Self::InvalidOption { .. }
+            Self::NoResults { .. }
+                | Self::NotAFolder { .. }
+                | Self::MixedSweeps { .. }
+                | Self::InvalidOption { .. }
         )
     }
 }

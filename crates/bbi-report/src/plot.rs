@@ -68,6 +68,9 @@ pub struct Series {
     /// Legend text (`label` by default; `None` leaves it out, so that a repeated style,
     /// e.g. several black reference curves, is listed once).
     pub legend: Option<String>,
+    /// Whether the figure's table of plotted numbers has a column for it (markers that
+    /// annotate other curves, e.g. their minima, get a table of their own).
+    pub tabulated: bool,
 }
 
 impl Series {
@@ -86,7 +89,15 @@ impl Series {
             stroke,
             marker: 0,
             points,
+            tabulated: true,
         }
+    }
+
+    /// Leaves the series out of the figure's table of plotted numbers.
+    #[must_use]
+    pub fn untabulated(mut self) -> Self {
+        self.tabulated = false;
+        self
     }
 
     /// Sets the legend text; `None` leaves the series out of the legend.
@@ -192,6 +203,9 @@ pub struct Plot {
     pub bands: Vec<Band>,
     /// Reference lines.
     pub hlines: Vec<HLine>,
+    /// Shown y range (lower, upper) on a linear y axis: points outside it are drawn on its
+    /// edge as triangles pointing away (`None`: the range of the data).
+    pub y_clip: Option<(f64, f64)>,
 }
 
 impl Plot {
@@ -204,6 +218,7 @@ impl Plot {
             series: Vec::new(),
             bands: Vec::new(),
             hlines: Vec::new(),
+            y_clip: None,
         }
     }
 }
@@ -211,7 +226,11 @@ impl Plot {
 /// Renders a plot to a standalone SVG document.
 pub fn render_svg(id: &str, plot: &Plot) -> Result<String> {
     let (xlo, xhi) = data_range(xs(plot), plot.x.log);
-    let (ylo, yhi) = data_range(ys(plot), plot.y.log);
+    let (ylo, yhi) = match plot.y_clip {
+        // A little room beyond the edge, so that the edge markers are whole.
+        Some((lo, hi)) if !plot.y.log && hi > lo => (lo - 0.04 * (hi - lo), hi + 0.04 * (hi - lo)),
+        _ => data_range(ys(plot), plot.y.log),
+    };
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT)).into_drawing_area();
@@ -390,7 +409,18 @@ where
             .map_err(|x| e(&x))?;
     }
     for s in &plot.series {
-        let pts = visible(&s.points, plot);
+        let mut pts = visible(&s.points, plot);
+        // Points beyond the clip range move onto its edge, marked by a triangle.
+        let mut beyond = Vec::new();
+        if let Some((lo, hi)) = plot.y_clip.filter(|_| !plot.y.log) {
+            for p in &mut pts {
+                if p.1 > hi || p.1 < lo {
+                    let up = p.1 > hi;
+                    p.1 = if up { hi } else { lo };
+                    beyond.push((*p, up));
+                }
+            }
+        }
         let style = rgb(s.color).stroke_width(2);
         match s.stroke {
             Stroke::Solid => chart
@@ -410,10 +440,22 @@ where
             chart
                 .draw_series(
                     pts.iter()
+                        .filter(|p| !beyond.iter().any(|(q, _)| q == *p))
                         .map(|p| Circle::new(*p, s.marker, color.filled())),
                 )
                 .map_err(|x| e(&x))?;
         }
+        let color = rgb(s.color);
+        chart
+            .draw_series(beyond.iter().map(|&(p, up)| {
+                let tip = if up { -7 } else { 7 };
+                EmptyElement::at(p)
+                    + Polygon::new(
+                        vec![(-6, -tip / 7), (6, -tip / 7), (0, tip)],
+                        color.filled(),
+                    )
+            }))
+            .map_err(|x| e(&x))?;
     }
     Ok(())
 }

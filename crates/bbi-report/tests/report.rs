@@ -335,3 +335,103 @@ fn templates_folder_overrides_the_embedded_templates() {
         .to_string();
     assert!(err.contains("nope"), "{err}");
 }
+
+#[test]
+fn zip_group_is_one_dimension_and_pins_its_tuple() {
+    let dir = common::write_zipped_fixture(&tmp("zipped"));
+    let (ctx, _) = report_of(&dir);
+    let summary = section(&ctx, "summary");
+    let axes = &summary
+        .facts
+        .iter()
+        .find(|f| f.label == "Axes")
+        .unwrap()
+        .value;
+    assert_eq!(
+        axes,
+        "bandwidth (4) × bandpass (2) × n_subbands (3) × (fwhm_deg, kernel_model) zipped (2) × phase_law (2)"
+    );
+    let grid = summary
+        .tables
+        .iter()
+        .find(|t| t.caption == "Grid swept")
+        .unwrap();
+    assert!(
+        grid.rows.contains(&vec![
+            "(fwhm_deg, kernel_model) zipped".to_string(),
+            "(deg, —)".to_string(),
+            "(15, approximate), (20, refined)".to_string(),
+            "2".to_string(),
+        ]),
+        "{:?}",
+        grid.rows
+    );
+    let smearing = section(&ctx, "smearing");
+    let caption = |slug: &str| {
+        smearing
+            .figures
+            .iter()
+            .find(|f| f.id.ends_with(slug))
+            .unwrap_or_else(|| panic!("figure {slug}"))
+            .caption
+            .clone()
+    };
+    // K_sp at the reference tuple; the ℓ shift at the tuple holding kernel_model = refined.
+    assert!(
+        caption("ksp").contains("(fwhm_deg, kernel_model) = (15, approximate)"),
+        "{}",
+        caption("ksp")
+    );
+    assert!(
+        caption("ell-shift").contains("(fwhm_deg, kernel_model) = (20, refined)"),
+        "{}",
+        caption("ell-shift")
+    );
+    // The shift plotted is the refined points' (fixture: −0.02·b·ℓ at the 20° beam).
+    let shift = smearing
+        .figures
+        .iter()
+        .find(|f| f.id.ends_with("ell-shift"))
+        .unwrap();
+    let row = shift.table.rows.iter().find(|r| r[0] == "100").unwrap();
+    let col = shift
+        .table
+        .columns
+        .iter()
+        .position(|c| c == "20% gaussian")
+        .unwrap();
+    assert_eq!(row[col], "-0.4");
+    // Freeing fwhm_deg (trade-off figure) lets kernel_model vary with it, and says so.
+    assert!(
+        caption("tradeoff").contains("kernel_model varies with fwhm_deg"),
+        "{}",
+        caption("tradeoff")
+    );
+}
+
+#[test]
+fn folders_of_different_sweeps_are_refused() {
+    let a = write_fixture(&tmp("sweep-a"), 1, ALL);
+    let b = common::write_fixture_hashed(&tmp("sweep-b"), 2, ALL, "0ther5weep");
+    let err = Dataset::open(&[a.clone(), b.clone()]).unwrap_err();
+    assert!(err.is_bad_input());
+    let text = err.to_string();
+    assert_eq!(text.lines().count(), 1, "{text}");
+    for want in [
+        a.display().to_string(),
+        b.join("shards").join("0").display().to_string(),
+        "[f1x7u5e]".to_string(),
+        "[0ther5weep]".to_string(),
+    ] {
+        assert!(text.contains(&want), "{want} in {text}");
+    }
+    // Shards of one sweep given explicitly still open as one dataset.
+    let shards = [b.join("shards").join("0"), b.join("shards").join("1")];
+    assert_eq!(Dataset::open(&shards).unwrap().parts.len(), 2);
+    // A folder of unrelated results folders is not searched.
+    let parent = tmp("unrelated");
+    std::fs::create_dir_all(&parent).unwrap();
+    write_fixture(&parent.join("one"), 1, ALL);
+    let err = Dataset::open(&[parent]).unwrap_err().to_string();
+    assert!(err.contains("no results found"), "{err}");
+}

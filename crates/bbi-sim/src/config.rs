@@ -97,6 +97,12 @@ pub struct McConfig {
     pub cl_file: Option<PathBuf>,
 }
 
+/// Fewest frequency nodes of the band integral. With n Gauss–Hermite nodes the smeared
+/// visibility power E|V(u)|² of a 20% Gaussian band, 15° beam, is off by 10% (n = 2),
+/// 13% (n = 3), 3% (n = 4), 0.1% (n = 8) and 3·10⁻⁵ (n = 12) at ℓ = 213 (κ1 = 2.14, the
+/// longest baseline of the default array); 1 node drops the smearing altogether.
+const MIN_N_FREQ: usize = 4;
+
 fn default_uv_step() -> f64 {
     0.25
 }
@@ -136,13 +142,17 @@ impl Default for McConfig {
 
 impl McConfig {
     /// The design matrix used: the explicit choice, else monochromatic for one sub-band
-    /// and extended otherwise.
+    /// and extended otherwise. Achromatic (constant-law) shifters always get the
+    /// monochromatic matrix: their sub-band columns are identical, so an extended matrix
+    /// would be singular by construction, and nothing needs separating in frequency.
     pub fn reconstruction_kind(&self) -> Reconstruction {
-        self.reconstruction.unwrap_or(if self.n_subbands <= 1 {
-            Reconstruction::Monochromatic
-        } else {
-            Reconstruction::Extended
-        })
+        self.reconstruction.unwrap_or(
+            if self.n_subbands <= 1 || self.phase_law == PhaseLaw::Constant {
+                Reconstruction::Monochromatic
+            } else {
+                Reconstruction::Extended
+            },
+        )
     }
 
     /// Horns per side n (N_h = n²).
@@ -161,7 +171,7 @@ impl McConfig {
                 return Err(config_error(
                     "n_samples",
                     format!("factor {f}"),
-                    "must be a positive factor",
+                    "must be finite and > 0",
                 ));
             }
         };
@@ -186,6 +196,7 @@ impl McConfig {
             ));
         }
         positive("horn_spacing_lambda", self.horn_spacing_lambda)?;
+        positive("fwhm_deg", self.fwhm_deg)?;
         positive("nu0_ghz", self.nu0_ghz)?;
         positive("phase_range_turns", self.phase_range_turns)?;
         positive("sample_time_s", self.sample_time_s)?;
@@ -239,7 +250,19 @@ impl McConfig {
                 "n_subbands",
                 self.n_subbands,
                 "sub-band columns are identical for achromatic (constant-law) shifters: \
-                 use one sub-band or a frequency-dependent phase law",
+                 use the monochromatic reconstruction (the default for the constant law) \
+                 or a frequency-dependent phase law",
+            ));
+        }
+        if self.n_freq < MIN_N_FREQ {
+            return Err(config_error(
+                "n_freq",
+                self.n_freq,
+                format!(
+                    "the band integral needs at least {MIN_N_FREQ} nodes: fewer match only the \
+                     band's lowest moments (1 node is a monochromatic instrument) and \
+                     misestimate the bandwidth smearing by ~10% at ℓ ≈ 200 for a 20% band"
+                ),
             ));
         }
         if self.n_freq < self.n_subbands {
@@ -440,5 +463,30 @@ impl SimError {
             Self::Io { .. } | Self::Spectrum { .. } => Some("cl_file"),
             Self::Singular { .. } => None,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_reconstruction_follows_the_phase_law_and_sub_bands() {
+        let with = |n_subbands, phase_law| McConfig {
+            n_subbands,
+            phase_law,
+            ..McConfig::default()
+        };
+        let kind = |n, law| with(n, law).reconstruction_kind();
+        assert_eq!(kind(1, PhaseLaw::Linear), Reconstruction::Monochromatic);
+        assert_eq!(kind(5, PhaseLaw::Linear), Reconstruction::Extended);
+        // Achromatic shifters: sub-band columns would be identical.
+        assert_eq!(kind(5, PhaseLaw::Constant), Reconstruction::Monochromatic);
+        let explicit = McConfig {
+            reconstruction: Some(Reconstruction::Full),
+            ..with(5, PhaseLaw::Linear)
+        };
+        assert_eq!(explicit.reconstruction_kind(), Reconstruction::Full);
+        assert!(with(5, PhaseLaw::Constant).validate().is_ok());
     }
 }

@@ -310,7 +310,11 @@ fn bad_configurations_are_rejected_before_any_work() {
             |c| (c.n_subbands, c.n_freq, c.phase_law) = (5, 3, PhaseLaw::Linear),
             "n_freq",
         ),
-        (|c| c.n_subbands = 3, "n_subbands"),
+        // Achromatic shifters: explicit sub-band reconstruction has identical columns.
+        (
+            |c| (c.n_subbands, c.reconstruction) = (3, Some(Reconstruction::Extended)),
+            "n_subbands",
+        ),
         (|c| c.n_maps = 0, "n_maps"),
         (
             |c| (c.phase_scheme, c.n_phases) = (PhaseScheme::Affine, 5),

@@ -5,7 +5,7 @@
 use std::hint::black_box;
 use std::time::Duration;
 
-use bbi_sweep::{Provenance, RunOptions, Spec, run_sweep};
+use bbi_sweep::{Invocation, Provenance, RunOptions, Spec, run_sweep};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
 const SPEC: &str = r#"
@@ -42,6 +42,7 @@ fn analytic_sweep(c: &mut Criterion) {
                     version: "bench".into(),
                     git_sha: None,
                 },
+                invocation: Invocation::default(),
                 cancel: None,
                 observer: None,
             };

@@ -25,8 +25,8 @@ pub use params::{
 };
 pub use point::{instrument, mc_config};
 pub use runner::{
-    Estimate, MANIFEST, Manifest, Observer, RunOptions, RunSummary, describe, estimate,
-    failure_report, run_sweep, validate_points,
+    Estimate, Invocation, MANIFEST, Manifest, Observer, RunOptions, RunRecord, RunSummary,
+    describe, estimate, failure_report, rfc3339_utc, run_sweep, shell_join, validate_points,
 };
 pub use spec::{Filter, KernelSpec, Location, Spec};
 pub use store::{PointOutcome, Provenance, table_fingerprint};

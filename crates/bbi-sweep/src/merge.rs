@@ -1,5 +1,6 @@
 //! `bbi merge`: shard folders of one sweep → one dataset, checking that the shards
-//! share the spec and together hold every point exactly once.
+//! share the spec and together hold every point exactly once; the merged `sweep.json`
+//! lists the runs of every shard.
 
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
@@ -8,7 +9,7 @@ use arrow_array::RecordBatch;
 
 use crate::error::SweepError;
 use crate::grid::Shard;
-use crate::runner::Manifest;
+use crate::runner::{Manifest, RunRecord};
 use crate::schema::{Table, meta};
 use crate::spec::Spec;
 use crate::store::{Provenance, failures, point_ids, read_table, write_tables};
@@ -53,6 +54,7 @@ struct Input {
     tables: BTreeMap<Table, Vec<RecordBatch>>,
     metadata: BTreeMap<String, String>,
     shard: Option<Shard>,
+    runs: Vec<RunRecord>,
 }
 
 fn read_input(dir: &Path) -> Result<Input, SweepError> {
@@ -81,14 +83,15 @@ fn read_input(dir: &Path) -> Result<Input, SweepError> {
         }
         tables.insert(t, read.batches);
     }
-    let shard = Manifest::read(dir)?
-        .and_then(|m| m.shard)
-        .and_then(|s| s.parse().ok());
+    let (shard, runs) = Manifest::read(dir)?.map_or((None, Vec::new()), |m| {
+        (m.shard.and_then(|s| s.parse().ok()), m.runs)
+    });
     Ok(Input {
         dir: dir.to_owned(),
         tables,
         metadata,
         shard,
+        runs,
     })
 }
 
@@ -198,7 +201,10 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, SweepError>
         )));
     }
     std::fs::create_dir_all(out).map_err(|e| SweepError::io(out, e))?;
-    Manifest::new(&spec, None, &prov).write(out)?;
+    let mut manifest = Manifest::new(&spec, None, &prov);
+    // The shards' runs, each naming its shard: they computed the merged points.
+    manifest.runs = read.iter().flat_map(|i| i.runs.iter().cloned()).collect();
+    manifest.write(out)?;
     let mut tables: BTreeMap<Table, Vec<RecordBatch>> = BTreeMap::new();
     let mut failed = Vec::new();
     for input in read {

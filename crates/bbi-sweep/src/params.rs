@@ -401,7 +401,7 @@ pub static PARAMS: &[ParamDef] = &[
         allowed: Allowed::Choice(&["auto", "monochromatic", "extended", "full"]),
         unit: "",
         stage: Stage::Mc,
-        doc: "design matrix; auto = monochromatic for one sub-band, extended otherwise",
+        doc: "design matrix; auto = monochromatic for one sub-band or the constant law, extended otherwise",
     },
     ParamDef {
         name: "n_samples_factor",

@@ -6,7 +6,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
+use std::time::{Instant, SystemTime};
 
 use arrow_array::RecordBatch;
 use rayon::prelude::*;
@@ -47,6 +47,8 @@ pub struct RunOptions<'a> {
     pub shard: Option<Shard>,
     /// Stored in the tables' metadata.
     pub provenance: Provenance,
+    /// Recorded in `sweep.json` only, never in the tables.
+    pub invocation: Invocation,
     /// Set to stop: running points finish and are kept, no new point starts.
     pub cancel: Option<&'a AtomicBool>,
     /// Progress events.
@@ -70,6 +72,108 @@ pub struct RunSummary {
     pub elapsed_s: f64,
 }
 
+/// Who started a run and where: recorded in `sweep.json`, never in the tables (which
+/// must not depend on who ran them).
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Invocation {
+    /// The command line, shell-quoted where needed.
+    pub command_line: String,
+    /// Host name, when known.
+    pub host: Option<String>,
+}
+
+impl Invocation {
+    /// This process: its arguments and the host name of the machine.
+    pub fn current() -> Self {
+        Self {
+            command_line: shell_join(std::env::args_os().map(|a| a.to_string_lossy().into_owned())),
+            host: host_name(),
+        }
+    }
+}
+
+/// Joins arguments into one line that a POSIX shell splits back into the same arguments.
+pub fn shell_join<I>(args: I) -> String
+where
+    I: IntoIterator,
+    I::Item: AsRef<str>,
+{
+    let quote = |a: &str| {
+        let plain = !a.is_empty()
+            && a.chars()
+                .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c));
+        if plain {
+            a.to_owned()
+        } else {
+            format!("'{}'", a.replace('\'', r"'\''"))
+        }
+    };
+    args.into_iter()
+        .map(|a| quote(a.as_ref()))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// The kernel's host name, else what `hostname` prints.
+fn host_name() -> Option<String> {
+    let from_proc = fs::read_to_string("/proc/sys/kernel/hostname").ok();
+    let name = from_proc.or_else(|| {
+        let out = std::process::Command::new("hostname")
+            .stderr(std::process::Stdio::null())
+            .output()
+            .ok()?;
+        out.status
+            .success()
+            .then(|| String::from_utf8_lossy(&out.stdout).into_owned())
+    })?;
+    let name = name.trim();
+    (!name.is_empty()).then(|| name.to_owned())
+}
+
+/// Seconds since the Unix epoch as an RFC 3339 UTC timestamp (`2026-12-13T15:04:05Z`),
+/// proleptic Gregorian, by H. Hinnant's civil-from-days algorithm.
+pub fn rfc3339_utc(unix_secs: u64) -> String {
+    let days = (unix_secs / 86_400).cast_signed();
+    let rem = unix_secs % 86_400;
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        rem / 3600,
+        (rem / 60) % 60,
+        rem % 60
+    )
+}
+
+/// One run of `bbi sweep` into a folder (the first, each `--resume`; after `bbi merge`,
+/// those of every shard).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunRecord {
+    /// `I/N` when the run computed one shard.
+    pub shard: Option<String>,
+    /// Start time, UTC, RFC 3339.
+    pub started_at: String,
+    /// The command line.
+    pub command_line: String,
+    /// Host name, when known.
+    pub host: Option<String>,
+    /// Worker threads.
+    pub threads: usize,
+    /// Wall time of the run in s.
+    pub wall_time_s: f64,
+    /// Points evaluated by this run (not those kept from earlier runs).
+    pub points_run: u64,
+    /// The run stopped on an interrupt before every point was done.
+    pub interrupted: bool,
+}
+
 /// `sweep.json` in a results folder: what the folder holds, checked on `--resume`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Manifest {
@@ -83,6 +187,10 @@ pub struct Manifest {
     pub git_sha: Option<String>,
     /// The normalized spec.
     pub spec: serde_json::Value,
+    /// The runs that computed the folder's points, oldest first (empty in folders written
+    /// before runs were recorded).
+    #[serde(default)]
+    pub runs: Vec<RunRecord>,
 }
 
 /// File name of the manifest.
@@ -96,6 +204,7 @@ impl Manifest {
             version: prov.version.clone(),
             git_sha: prov.git_sha.clone(),
             spec: serde_json::from_str(&spec.normalized_json()).expect("valid JSON"),
+            runs: Vec::new(),
         }
     }
 
@@ -323,8 +432,9 @@ fn previous(out: &Path) -> Result<(Vec<[RecordBatch; 4]>, bool), SweepError> {
     Ok((vec![[a, b, c, d]], false))
 }
 
-/// Checks the folder against the spec and records the spec in `sweep.json`.
-fn prepare(spec: &Spec, opts: &RunOptions<'_>) -> Result<(), SweepError> {
+/// Checks the folder against the spec and records the spec in `sweep.json`; returns the
+/// folder's manifest.
+fn prepare(spec: &Spec, opts: &RunOptions<'_>) -> Result<Manifest, SweepError> {
     let out = &opts.out_dir;
     let new = Manifest::new(spec, opts.shard, &opts.provenance);
     if let Some(old) = Manifest::read(out)? {
@@ -353,17 +463,21 @@ fn prepare(spec: &Spec, opts: &RunOptions<'_>) -> Result<(), SweepError> {
                 new.shard.as_deref().unwrap_or("(all points)")
             )));
         }
-        return Ok(());
+        return Ok(old);
     }
     fs::create_dir_all(out).map_err(|e| SweepError::io(out, e))?;
-    new.write(out)
+    new.write(out)?;
+    Ok(new)
 }
 
 /// Runs a validated spec into `opts.out_dir` on the current rayon pool.
 pub fn run_sweep(spec: &Spec, opts: &RunOptions<'_>) -> Result<RunSummary, SweepError> {
+    let started_at = SystemTime::now()
+        .duration_since(SystemTime::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
     let start = Instant::now();
     validate_points(spec, opts.shard)?;
-    prepare(spec, opts)?;
+    let mut manifest = prepare(spec, opts)?;
     let out = &opts.out_dir;
     let grid = Grid::new(spec);
     let planned = grid.ids(opts.shard);
@@ -445,13 +559,25 @@ pub fn run_sweep(spec: &Spec, opts: &RunOptions<'_>) -> Result<RunSummary, Sweep
     let mut failed: Vec<(u64, String)> =
         done_batches.iter().flat_map(|t| failures(&t[0])).collect();
     failed.sort_by_key(|x| x.0);
+    let elapsed_s = start.elapsed().as_secs_f64();
+    manifest.runs.push(RunRecord {
+        shard: opts.shard.map(|s| s.to_string()),
+        started_at: rfc3339_utc(started_at),
+        command_line: opts.invocation.command_line.clone(),
+        host: opts.invocation.host.clone(),
+        threads: rayon::current_num_threads(),
+        wall_time_s: elapsed_s,
+        points_run: n_run,
+        interrupted,
+    });
+    manifest.write(out)?;
     Ok(RunSummary {
         n_points: planned.len() as u64,
         n_resumed,
         n_run,
         failures: failed,
         interrupted,
-        elapsed_s: start.elapsed().as_secs_f64(),
+        elapsed_s,
     })
 }
 
@@ -482,4 +608,30 @@ pub fn failure_report(failures: &[(u64, String)], limit: usize) -> String {
         if failures.len() > limit { ", ..." } else { "" }
     ));
     lines.join("\n")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{rfc3339_utc, shell_join};
+
+    #[test]
+    fn rfc3339_dates() {
+        assert_eq!(rfc3339_utc(0), "1970-01-01T00:00:00Z");
+        // From `date -u -d @951827696`: a leap day, and the end of a century leap year.
+        assert_eq!(rfc3339_utc(951_827_696), "2000-02-29T12:34:56Z");
+        assert_eq!(rfc3339_utc(978_307_199), "2000-12-31T23:59:59Z");
+        assert_eq!(rfc3339_utc(1_797_120_000), "2026-12-13T00:00:00Z");
+    }
+
+    #[test]
+    fn command_lines_are_quoted_only_where_needed() {
+        assert_eq!(
+            shell_join(["bbi", "sweep", "sweeps/a.toml", "--shard", "0/4"]),
+            "bbi sweep sweeps/a.toml --shard 0/4"
+        );
+        assert_eq!(
+            shell_join(["bbi", "--out", "my results", "", "it's", "ℓ=100"]),
+            r"bbi --out 'my results' '' 'it'\''s' 'ℓ=100'"
+        );
+    }
 }

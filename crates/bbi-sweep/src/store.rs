@@ -439,14 +439,17 @@ fn write_parquet(
 }
 
 /// Writes the four final tables of `out` from batches in any order and split. Returns
-/// the sorted point ids of the points table. Errors on duplicated point ids.
+/// the sorted point ids of the points table. Errors on duplicated point ids. A table
+/// without batches (an empty shard, a sweep without kernels) is written with zero rows,
+/// its full schema and metadata.
 pub(crate) fn write_tables(
     out: &Path,
     spec: &Spec,
     prov: &Provenance,
     inputs: &BTreeMap<Table, Vec<RecordBatch>>,
 ) -> Result<Vec<u64>, SweepError> {
-    let mut ids: Vec<u64> = inputs[&Table::Points]
+    let batches_of = |t: Table| inputs.get(&t).map_or(&[][..], Vec::as_slice);
+    let mut ids: Vec<u64> = batches_of(Table::Points)
         .iter()
         .flat_map(|b| point_ids(b).values().iter().copied())
         .collect();
@@ -465,7 +468,7 @@ pub(crate) fn write_tables(
             .map(|&table| {
                 let path = out.join(table.file_name());
                 let schema = table.schema();
-                let groups = regroup(&schema, &inputs[&table], &starts)
+                let groups = regroup(&schema, batches_of(table), &starts)
                     .map_err(|e| SweepError::format(&path, e))?;
                 let props = writer_properties(table, metadata(spec, prov, table));
                 write_parquet(&path, table, &groups, props)

@@ -7,8 +7,8 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
 use bbi_sweep::schema::{Table, col};
 use bbi_sweep::{
-    Observer, Provenance, RunOptions, RunSummary, Shard, Spec, SweepError, merge, run_sweep,
-    table_fingerprint, validate_points,
+    Invocation, Manifest, Observer, Provenance, RunOptions, RunRecord, RunSummary, Shard, Spec,
+    SweepError, merge, run_sweep, table_fingerprint, validate_points,
 };
 
 fn smoke() -> Spec {
@@ -29,12 +29,43 @@ fn prov() -> Provenance {
     }
 }
 
+fn invocation(resume: bool) -> Invocation {
+    Invocation {
+        command_line: format!(
+            "bbi sweep smoke.toml{}",
+            if resume { " --resume" } else { "" }
+        ),
+        host: Some("testhost".into()),
+    }
+}
+
+/// The runs recorded in `dir/sweep.json`.
+fn runs(dir: &Path) -> Vec<RunRecord> {
+    Manifest::read(dir).unwrap().unwrap().runs
+}
+
+/// A plausible RFC 3339 UTC time: `YYYY-MM-DDTHH:MM:SSZ`, after 2020.
+fn assert_rfc3339(t: &str) {
+    let b = t.as_bytes();
+    assert_eq!(b.len(), 20, "{t}");
+    for (i, c) in t.char_indices() {
+        let want_digit = !matches!(i, 4 | 7 | 10 | 13 | 16 | 19);
+        assert_eq!(c.is_ascii_digit(), want_digit, "{t}");
+    }
+    assert_eq!(
+        (b[4], b[7], b[10], b[13], b[16], b[19]),
+        (b'-', b'-', b'T', b':', b':', b'Z')
+    );
+    assert!(t.as_bytes() > b"2020".as_slice(), "{t}");
+}
+
 fn opts<'a>(out: &Path, resume: bool, shard: Option<Shard>) -> RunOptions<'a> {
     RunOptions {
         out_dir: out.to_owned(),
         resume,
         shard,
         provenance: prov(),
+        invocation: invocation(resume),
         cancel: None,
         observer: None,
     }
@@ -89,6 +120,9 @@ fn smoke_sweep_is_identical_on_1_and_2_threads() {
     let resumed = run_with(1, &spec, &opts(&a, true, None)).unwrap();
     assert_eq!((resumed.n_run, resumed.n_resumed), (0, 32));
     assert_same(&a, &b);
+    // The refused run left no record; the no-op resume did.
+    let points: Vec<(usize, u64)> = runs(&a).iter().map(|r| (r.threads, r.points_run)).collect();
+    assert_eq!(points, [(1, 32), (1, 0)]);
 }
 
 struct StopAfter<'a> {
@@ -138,6 +172,31 @@ fn interrupted_run_resumes_to_the_same_dataset() {
     assert_eq!((second.n_resumed, second.n_run), (13, 19));
     assert!(!out.join(".parts").exists());
     assert_same(&reference, &out);
+    // Both runs are recorded, in order, with what each did.
+    let r = runs(&out);
+    assert_eq!(r.len(), 2, "{r:?}");
+    let did = |x: &RunRecord| {
+        (
+            x.threads,
+            x.points_run,
+            x.interrupted,
+            x.command_line.clone(),
+        )
+    };
+    assert_eq!(did(&r[0]), (1, 13, true, "bbi sweep smoke.toml".into()));
+    assert_eq!(
+        did(&r[1]),
+        (2, 19, false, "bbi sweep smoke.toml --resume".into())
+    );
+    for x in &r {
+        assert_eq!(
+            (x.shard.as_deref(), x.host.as_deref()),
+            (None, Some("testhost"))
+        );
+        assert_rfc3339(&x.started_at);
+        assert!(x.wall_time_s > 0.0 && x.wall_time_s < 600.0, "{x:?}");
+    }
+    assert!(r[0].started_at <= r[1].started_at, "{r:?}");
 }
 
 #[test]
@@ -177,6 +236,17 @@ fn shards_merge_to_the_single_run() {
     let m = merge(&shards, &merged).unwrap();
     assert_eq!(m.n_points, 32);
     assert_same(&single, &merged);
+    // One run per shard, each naming its shard; the merged folder is not a shard.
+    let shard_runs: Vec<(Option<String>, u64)> = runs(&merged)
+        .into_iter()
+        .map(|r| (r.shard, r.points_run))
+        .collect();
+    let expected: Vec<(Option<String>, u64)> = [("0/3", 11), ("1/3", 11), ("2/3", 10)]
+        .iter()
+        .map(|&(s, n)| (Some(s.to_owned()), n))
+        .collect();
+    assert_eq!(shard_runs, expected);
+    assert_eq!(Manifest::read(&merged).unwrap().unwrap().shard, None);
     // Missing shard: refused, naming the missing ids and their shard.
     let err = merge(&shards[..2], &tmp("m2")).unwrap_err();
     assert!(err.is_bad_input());
@@ -346,4 +416,96 @@ fn docs_schema_md_agrees_with_the_written_tables() {
         let spec = Spec::from_normalized_json(&get("bbi.spec").unwrap()).unwrap();
         assert_eq!(spec.hash(), smoke().hash());
     }
+}
+
+#[test]
+fn docs_schema_md_lists_the_sweep_json_keys() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/schema.md");
+    let text = std::fs::read_to_string(path).unwrap();
+    let section = text
+        .split("\n## sweep.json\n")
+        .nth(1)
+        .and_then(|s| s.split("\n## ").next())
+        .expect("docs/schema.md has a `## sweep.json` section");
+    let mut documented: Vec<&str> = section
+        .lines()
+        .filter_map(|l| l.strip_prefix("| `"))
+        .filter_map(|rest| rest.split('`').next())
+        .collect();
+    let run = RunRecord {
+        shard: None,
+        started_at: String::new(),
+        command_line: String::new(),
+        host: None,
+        threads: 1,
+        wall_time_s: 0.0,
+        points_run: 0,
+        interrupted: false,
+    };
+    let manifest = Manifest {
+        spec_hash: String::new(),
+        shard: None,
+        version: String::new(),
+        git_sha: None,
+        spec: serde_json::Value::Null,
+        runs: vec![run.clone()],
+    };
+    let keys =
+        |v: serde_json::Value| -> Vec<String> { v.as_object().unwrap().keys().cloned().collect() };
+    let mut written = keys(serde_json::to_value(&manifest).unwrap());
+    written.extend(keys(serde_json::to_value(&run).unwrap()));
+    written.sort();
+    documented.sort_unstable();
+    assert_eq!(documented, written);
+}
+
+#[test]
+fn an_empty_shard_writes_empty_tables_and_merges() {
+    let spec = Spec::parse(
+        "name = \"two\"\nstages = [\"analytic\"]\nell = [100, 200]\n[axes]\nbandwidth = [0.1, 0.25]\n",
+        "two.toml",
+    )
+    .unwrap();
+    let single = tmp("two-single");
+    run_with(1, &spec, &opts(&single, false, None)).unwrap();
+    // Shard 2 of 3 holds no point (ids 0 and 1 go to shards 0 and 1).
+    let shards: Vec<PathBuf> = (0..3)
+        .map(|i| {
+            let d = tmp(&format!("two-shard{i}"));
+            let s = Some(Shard { index: i, count: 3 });
+            let r = run_with(1, &spec, &opts(&d, false, s)).unwrap();
+            assert_eq!((r.n_points, r.n_run), (u64::from(i < 2), u64::from(i < 2)));
+            d
+        })
+        .collect();
+    let empty = &shards[2];
+    for t in Table::ALL {
+        let file = std::fs::File::open(empty.join(t.file_name())).unwrap();
+        let reader =
+            parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file).unwrap();
+        assert_eq!(
+            reader.schema().fields(),
+            t.schema().fields(),
+            "{}",
+            t.name()
+        );
+        assert_eq!(reader.metadata().file_metadata().num_rows(), 0);
+        let kv = reader
+            .metadata()
+            .file_metadata()
+            .key_value_metadata()
+            .unwrap();
+        let get = |k: &str| kv.iter().find(|x| x.key == k).and_then(|x| x.value.clone());
+        assert_eq!(get("bbi.spec_hash"), Some(spec.hash()));
+        assert_eq!(get("bbi.table").as_deref(), Some(t.name()));
+    }
+    let s = Some(Shard { index: 2, count: 3 });
+    let resumed = run_with(1, &spec, &opts(empty, true, s)).unwrap();
+    assert_eq!(
+        (resumed.n_points, resumed.n_run, resumed.n_resumed),
+        (0, 0, 0)
+    );
+    let merged = tmp("two-merged");
+    assert_eq!(merge(&shards, &merged).unwrap().n_points, 2);
+    assert_same(&single, &merged);
 }

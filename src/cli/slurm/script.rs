@@ -151,12 +151,28 @@ fn header(out: &mut String, plan: &Plan, what: &str) {
     let _ = writeln!(out, "# Spec: {}", plan.spec.display());
 }
 
+/// Runs `command` so that its exit code 3 (finished, some points failed) counts as
+/// success: the failed points are written with `status = "failed"` and rerunning would
+/// fail them again, so the job goes on and the merge and the report show them. Any other
+/// non-zero code ends the script with that code. Works with and without `set -e`.
+fn failed_points_are_kept(out: &mut String, command: &str, what: &str) {
+    let _ = writeln!(out, "status=0");
+    let _ = writeln!(out, "{command} || status=$?");
+    let _ = writeln!(out, "if [ \"$status\" -eq 3 ]; then");
+    let _ = writeln!(
+        out,
+        "    echo \"bbi slurm: {what} has failed points (kept with status=failed)\" >&2"
+    );
+    let _ = writeln!(out, "elif [ \"$status\" -ne 0 ]; then");
+    let _ = writeln!(out, "    exit \"$status\"");
+    let _ = writeln!(out, "fi");
+}
+
 /// The job-array script: task i runs `bbi sweep SPEC --shard i/N --out <results>/shards/i
 /// --resume`. Seeds come from the spec and each point's parameters, never from Slurm ids.
 ///
-/// A sweep that finished with failed points (exit code 3) has written them with
-/// `status = "failed"`; rerunning would fail them again, so the task succeeds and the
-/// merge and the report show them.
+/// A sweep that finished with failed points (exit code 3) succeeds (see
+/// [`failed_points_are_kept`]).
 pub fn array_script(plan: &Plan) -> String {
     let mut s = String::new();
     header(&mut s, plan, "Slurm job array");
@@ -172,13 +188,12 @@ pub fn array_script(plan: &Plan) -> String {
         plan.slurm_dir().display()
     );
     resource_lines(&mut s, &plan.resources);
-    let _ = writeln!(s, "set -uo pipefail");
+    let _ = writeln!(s, "set -euo pipefail");
     let _ = writeln!(
         s,
         "i=${{SLURM_ARRAY_TASK_ID:?run this script with sbatch as a job array}}"
     );
-    let _ = writeln!(
-        s,
+    let sweep = format!(
         "{} sweep {} --shard \"$i/{}\" --out {}/\"$i\" --resume --quiet --threads {}",
         quoted(&plan.bbi),
         quoted(&plan.spec),
@@ -186,20 +201,13 @@ pub fn array_script(plan: &Plan) -> String {
         quoted(&plan.shards_dir()),
         plan.resources.cpus_per_task
     );
-    let _ = writeln!(s, "status=$?");
-    let _ = writeln!(s, "if [ \"$status\" -eq 3 ]; then");
-    let _ = writeln!(
-        s,
-        "    echo \"bbi slurm: shard $i has failed points (kept with status=failed)\" >&2"
-    );
-    let _ = writeln!(s, "    exit 0");
-    let _ = writeln!(s, "fi");
-    let _ = writeln!(s, "exit \"$status\"");
+    failed_points_are_kept(&mut s, &sweep, "shard $i");
     s
 }
 
 /// The merge-and-report script, submitted with `--dependency=afterok:<array job>`:
-/// `bbi merge` of all N shard folders into the results folder, then `bbi report`.
+/// `bbi merge` of all N shard folders into the results folder, then `bbi report`. Failed
+/// points (merge exit code 3) do not stop the report.
 pub fn merge_script(plan: &Plan) -> String {
     let mut s = String::new();
     header(&mut s, plan, "Merge and report");
@@ -220,13 +228,14 @@ pub fn merge_script(plan: &Plan) -> String {
     let shard_args: Vec<String> = (0..plan.shards)
         .map(|i| format!("\"$shards\"/{i}"))
         .collect();
-    let _ = writeln!(
-        s,
+    let merge = format!(
         "{} merge {} --out {}",
         quoted(&plan.bbi),
         shard_args.join(" "),
         quoted(&plan.results)
     );
+    // Exit code 3: the merged dataset holds failed points; the report shows them.
+    failed_points_are_kept(&mut s, &merge, "the merged sweep");
     let _ = writeln!(
         s,
         "{} report {} --out {}",
@@ -313,7 +322,8 @@ mod tests {
         );
         assert!(s.contains(
             "/opt/bbi/bin/bbi sweep '/home/u/my sweeps/smoke.toml' --shard \"$i/4\" \
-             --out /scratch/results/smoke/shards/\"$i\" --resume --quiet --threads 8\n"
+             --out /scratch/results/smoke/shards/\"$i\" --resume --quiet --threads 8 \
+             || status=$?\n"
         ));
         // No #SBATCH directive may follow a command: sbatch stops reading them there.
         let first_command = s
@@ -369,7 +379,7 @@ mod tests {
         assert!(s.contains("shards=/scratch/results/smoke/shards\n"));
         assert!(s.contains(
             "/opt/bbi/bin/bbi merge \"$shards\"/0 \"$shards\"/1 \"$shards\"/2 \"$shards\"/3 \
-             --out /scratch/results/smoke\n"
+             --out /scratch/results/smoke || status=$?\n"
         ));
         assert!(s.contains(
             "/opt/bbi/bin/bbi report /scratch/results/smoke --out /scratch/results/smoke/report\n"
@@ -378,6 +388,66 @@ mod tests {
         let report_at = s.find("/bbi report ").unwrap();
         assert!(merge_at < report_at);
         assert!(s.contains("set -euo pipefail\n"));
+    }
+
+    /// Runs `script` with bash, `bbi` replaced by a stub that logs its subcommand and
+    /// exits with `code` for `failing` (0 otherwise). Returns the exit code and the log.
+    fn run_with_stub(
+        name: &str,
+        failing: &str,
+        code: i32,
+        script: fn(&Plan) -> String,
+    ) -> (i32, String) {
+        let dir = std::env::temp_dir().join(format!("bbi-slurm-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let stub = dir.join("bbi");
+        let log = dir.join("log");
+        std::fs::write(
+            &stub,
+            format!(
+                "#!/bin/sh\necho \"$1\" >> {}\n[ \"$1\" = {failing} ] && exit {code}\nexit 0\n",
+                log.display()
+            ),
+        )
+        .unwrap();
+        std::fs::set_permissions(&stub, std::os::unix::fs::PermissionsExt::from_mode(0o755))
+            .unwrap();
+        let mut p = plan();
+        p.bbi.clone_from(&stub);
+        p.results = dir.join("results");
+        let path = dir.join("job.sbatch");
+        std::fs::write(&path, script(&p)).unwrap();
+        let status = std::process::Command::new("bash")
+            .arg(&path)
+            .env("SLURM_ARRAY_TASK_ID", "1")
+            .status()
+            .unwrap();
+        let logged = std::fs::read_to_string(&log).unwrap_or_default();
+        let _ = std::fs::remove_dir_all(&dir);
+        (status.code().unwrap(), logged)
+    }
+
+    #[test]
+    fn failed_points_do_not_fail_the_jobs_but_errors_do() {
+        // Exit 3 of the merge (failed points): the report still runs, the job succeeds.
+        assert_eq!(
+            run_with_stub("m3", "merge", 3, merge_script),
+            (0, "merge\nreport\n".into())
+        );
+        // Any other error stops the job with its code, before the report.
+        assert_eq!(
+            run_with_stub("m1", "merge", 1, merge_script),
+            (1, "merge\n".into())
+        );
+        assert_eq!(
+            run_with_stub("a3", "sweep", 3, array_script),
+            (0, "sweep\n".into())
+        );
+        assert_eq!(
+            run_with_stub("a2", "sweep", 2, array_script),
+            (2, "sweep\n".into())
+        );
     }
 
     #[test]

@@ -3,7 +3,7 @@
 
 use polars::prelude::*;
 
-use super::{Builder, group_xy};
+use super::{Builder, group_indices, group_xy};
 use crate::columns as c;
 use crate::context::{Section, Table};
 use crate::dataset::{TableKind, num};
@@ -113,6 +113,49 @@ pub(crate) fn requirement_table(rows: &[LeakRow], threshold: f64) -> Table {
     t
 }
 
+/// "constant law: n = 1 monochromatic; linear law: n = 1 monochromatic, n = 2, 3, 5
+/// extended": the design matrix each curve's points used (`reconstruction` of
+/// `mc_spectra.parquet`, which resolves `auto`); empty without spectra.
+fn matrices_text(b: &Builder) -> Result<String> {
+    let keys = [c::PHASE_LAW, c::N_SUBBANDS];
+    let Some(lf) = b.joined(TableKind::McSpectra, &FREE, &keys)? else {
+        return Ok(String::new());
+    };
+    let df = b.collect(
+        TableKind::McSpectra,
+        lf.group_by([
+            col(c::PHASE_LAW),
+            col(c::RECONSTRUCTION),
+            num(c::N_SUBBANDS),
+        ])
+        .agg([len()])
+        .sort(
+            [c::PHASE_LAW, c::N_SUBBANDS, c::RECONSTRUCTION],
+            SortMultipleOptions::default(),
+        ),
+    )?;
+    let law = b.strs(TableKind::McSpectra, &df, c::PHASE_LAW)?;
+    let recon = b.strs(TableKind::McSpectra, &df, c::RECONSTRUCTION)?;
+    let n = b.f64s(TableKind::McSpectra, &df, c::N_SUBBANDS)?;
+    let mut groups = Vec::new();
+    for (l, rows) in group_indices(law.iter().cloned()) {
+        // Consecutive n with the same matrix share one entry.
+        let mut runs: Vec<(String, Vec<String>)> = Vec::new();
+        for i in rows {
+            match runs.last_mut() {
+                Some((m, ns)) if *m == recon[i] => ns.push(sig(n[i], 3)),
+                _ => runs.push((recon[i].clone(), vec![sig(n[i], 3)])),
+            }
+        }
+        let runs: Vec<String> = runs
+            .into_iter()
+            .map(|(m, ns)| format!("n = {} {m}", ns.join(", ")))
+            .collect();
+        groups.push(format!("{l} law: {}", runs.join(", ")));
+    }
+    Ok(groups.join("; "))
+}
+
 pub(crate) fn section(b: &mut Builder) -> Result<Section> {
     const TITLE: &str = "Leakage";
     let rows = leak_rows(b)?;
@@ -125,6 +168,7 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
         ));
     }
     let thr = b.opts.leakage_threshold;
+    let matrices = matrices_text(b)?;
     let mut s = Section::new(5, "leakage", TITLE);
     let mut plot = Plot::new(
         "I → polarization leakage vs number of sub-bands",
@@ -149,7 +193,12 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
         "leakage",
         &plot,
         format!(
-            "Unpolarized input sky: any reconstructed Q, U is leakage. Log scale. {}",
+            "Unpolarized input sky: any reconstructed Q, U is leakage. Log scale.{} {}",
+            if matrices.is_empty() {
+                String::new()
+            } else {
+                format!(" Design matrix of each point: {matrices}.")
+            },
             b.slice_text(&FREE)
         ),
     )?;

@@ -18,7 +18,15 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
     const TITLE: &str = "Monte-Carlo validation";
     let axes: Vec<String> = b.axes().map(|p| p.name.clone()).collect();
     let keep: Vec<&str> = axes.iter().map(String::as_str).collect();
-    let Some(lf) = b.joined_with(TableKind::McSpectra, b.ok_points()?, &keep)? else {
+    let has_leakage =
+        b.ds.columns(TableKind::Points)?
+            .iter()
+            .any(|n| n == c::LEAKAGE);
+    let mut joined_cols = keep.clone();
+    if has_leakage {
+        joined_cols.push(c::LEAKAGE);
+    }
+    let Some(lf) = b.joined_with(TableKind::McSpectra, b.ok_points()?, &joined_cols)? else {
         return Ok(Section::absent(
             6,
             "mc",
@@ -54,6 +62,12 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
     let cl_rec = b.f64s(t, &df, c::CL_REC)?;
     let rel = b.f64s(t, &df, c::REL_ERR)?;
     let expected = b.f64s(t, &df, c::REL_ERR_EXPECTED)?;
+    let leakage = if has_leakage {
+        b.f64s(t, &df, c::LEAKAGE)?
+    } else {
+        vec![f64::NAN; df.height()]
+    };
+    let threshold = b.opts.leakage_threshold;
     // Describe each run by the swept parameters that differ between MC runs.
     let mut varying: Vec<(&str, Vec<String>)> = Vec::new();
     for k in &keep {
@@ -147,7 +161,11 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
             ]);
         }
         if !biased.is_empty() {
-            flagged.push(format!("point {pid} ({rec}: {})", biased.join(", ")));
+            flagged.push(Flagged {
+                text: format!("point {pid} ({rec}: {}", biased.join(", ")),
+                leakage: leakage[first],
+                polarization: biased.iter().any(|n| n != "TT"),
+            });
         }
         // σ per ℓ: the expected scatter of the first spectrum (1/√N_maps, the same for all).
         let sigma: Vec<(f64, f64)> = spectra
@@ -169,6 +187,7 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
         } else {
             format!(" {config}.")
         };
+        let clip_note = clip_to_bands(&mut errs, &sigma);
         let slug = format!("p{pid}-{rec}");
         b.add_figure(
             &mut s,
@@ -181,7 +200,8 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
             &format!("{slug}-relerr"),
             &errs,
             format!(
-                "Green and yellow bands: expected 1σ and 2σ sample-variance scatter.{config_note}"
+                "Green and yellow bands: expected 1σ and 2σ sample-variance scatter.{clip_note}\
+                 {config_note}"
             ),
         )?;
     }
@@ -195,19 +215,7 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
          faithful instrument and reconstruction give relative errors that scatter inside the \
          green band (1σ, set by the finite number of simulated skies) and leave the yellow band \
          (2σ) rarely. {}",
-        if flagged.is_empty() {
-            format!(
-                "No run has an ℓ bin more than {OUTLIER_SIGMA}σ off: the reconstructions are \
-                 consistent with sample variance."
-            )
-        } else {
-            format!(
-                "Spectra with an ℓ bin more than {OUTLIER_SIGMA}σ off, beyond what sample \
-                 variance explains (a bias, typically polarization contaminated by intensity): \
-                 {}.",
-                flagged.join("; ")
-            )
-        }
+        bias_text(&flagged, threshold)
     );
     s.tables.push(summary);
     Ok(s)
@@ -220,4 +228,111 @@ fn spectrum_rank(name: &str) -> usize {
         .iter()
         .position(|s| s.eq_ignore_ascii_case(name))
         .unwrap_or(ORDER.len())
+}
+
+/// A run with an ℓ bin beyond [`OUTLIER_SIGMA`].
+struct Flagged {
+    /// `point 929 (monochromatic: EE, BB` (closed by [`bias_text`], after the leakage).
+    text: String,
+    /// The point's I → P leakage (NaN when not recorded).
+    leakage: f64,
+    /// Whether a polarization spectrum is among the biased ones.
+    polarization: bool,
+}
+
+/// The reading's sentence on biased runs: intensity leakage is named only where the
+/// point's leakage exceeds the threshold; elsewhere the excess is in polarization itself.
+fn bias_text(flagged: &[Flagged], threshold: f64) -> String {
+    if flagged.is_empty() {
+        return format!(
+            "No run has an ℓ bin more than {OUTLIER_SIGMA}σ off: the reconstructions are \
+             consistent with sample variance."
+        );
+    }
+    let list = |keep: &dyn Fn(&Flagged) -> bool| {
+        flagged
+            .iter()
+            .filter(|f| keep(f))
+            .map(|f| {
+                if f.leakage.is_finite() {
+                    format!("{}; leakage {})", f.text, sig(f.leakage, 2))
+                } else {
+                    format!("{})", f.text)
+                }
+            })
+            .collect::<Vec<_>>()
+    };
+    let leaky = list(&|f| f.leakage > threshold);
+    let clean_pol = list(&|f| f.leakage <= threshold && f.polarization);
+    let other = list(&|f| !(f.leakage > threshold || f.leakage <= threshold && f.polarization));
+    let mut parts = vec![format!(
+        "Spectra with an ℓ bin more than {OUTLIER_SIGMA}σ off are biased beyond what sample \
+         variance explains."
+    )];
+    if !leaky.is_empty() {
+        parts.push(format!(
+            "Where the point's I → P leakage exceeds the threshold {}, intensity contaminates \
+             the polarization: {}.",
+            sig(threshold, 3),
+            leaky.join("; ")
+        ));
+    }
+    if !clean_pol.is_empty() {
+        parts.push(format!(
+            "Where the leakage is below it, the excess is in the polarization reconstruction \
+             itself with negligible I → P leakage (E → B mixing of the finite kernel, or Q, U \
+             columns of the design matrix that do not model the band): {}.",
+            clean_pol.join("; ")
+        ));
+    }
+    if !other.is_empty() {
+        parts.push(format!(
+            "Other biased runs (intensity only, or no leakage recorded): {}.",
+            other.join("; ")
+        ));
+    }
+    parts.join(" ")
+}
+
+/// Shown range of a relative-error plot, in expected σ: beyond it a point is drawn on the
+/// edge, so that one huge error does not flatten the bands and the other spectra.
+const CLIP_SIGMA: f64 = 5.0;
+
+/// Clips `plot`'s y range to ±[`CLIP_SIGMA`]·σ when some point lies beyond it; returns
+/// the caption's note (empty when nothing is clipped).
+fn clip_to_bands(plot: &mut Plot, sigma: &[(f64, f64)]) -> String {
+    let max_sigma = sigma.iter().map(|p| p.1).fold(0.0, f64::max);
+    let limit = CLIP_SIGMA * max_sigma;
+    if limit.is_nan() || limit <= 0.0 {
+        return String::new();
+    }
+    let beyond: Vec<&str> = plot
+        .series
+        .iter()
+        .filter(|s| s.points.iter().any(|p| p.1.abs() > limit))
+        .map(|s| s.label.as_str())
+        .collect();
+    if beyond.is_empty() {
+        return String::new();
+    }
+    let count: usize = plot
+        .series
+        .iter()
+        .map(|s| s.points.iter().filter(|p| p.1.abs() > limit).count())
+        .sum();
+    let largest = plot
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.1.abs()))
+        .fold(0.0, f64::max);
+    plot.y_clip = Some((-limit, limit));
+    format!(
+        " The y axis is clipped to ±{}σ (±{}): {count} point{} of {} lie beyond it (up to {}) \
+         and are drawn as triangles on the edge; the table lists their values.",
+        sig(CLIP_SIGMA, 2),
+        sig(limit, 3),
+        if count == 1 { "" } else { "s" },
+        beyond.join(", "),
+        sig(largest, 3)
+    )
 }

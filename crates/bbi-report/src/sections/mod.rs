@@ -84,22 +84,66 @@ pub(crate) struct GridParam {
     pub reference: GridValue,
 }
 
-impl GridParam {
-    fn filter(&self) -> Expr {
-        match &self.reference {
-            GridValue::Num(x) => near(&self.name, *x),
-            GridValue::Text(s) => col(self.name.as_str())
-                .cast(DataType::String)
-                .eq(lit(s.clone())),
-        }
+fn join(names: &[&String]) -> String {
+    names
+        .iter()
+        .map(|n| n.as_str())
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Rows whose parameter `name` has `value`.
+fn value_filter(name: &str, value: &GridValue) -> Expr {
+    match value {
+        GridValue::Num(x) => near(name, *x),
+        GridValue::Text(s) => col(name).cast(DataType::String).eq(lit(s.clone())),
     }
 }
+
+/// A `[[zip]]` group of the spec: parameters swept together, one dimension of the grid.
+#[derive(Debug, Clone)]
+pub(crate) struct Zip {
+    /// Member parameters, in table order.
+    pub names: Vec<String>,
+    /// The distinct tuples of the group (one value per member), sorted.
+    pub tuples: Vec<Vec<GridValue>>,
+    /// Index of the tuple figures use when they do not vary the group.
+    pub reference: usize,
+}
+
+impl Zip {
+    /// `(kernel_model, beam_frequency_scaling)`.
+    pub fn label(&self) -> String {
+        format!("({})", self.names.join(", "))
+    }
+
+    /// `(approximate, false)`.
+    pub fn tuple_text(&self, i: usize) -> String {
+        let values: Vec<String> = self.tuples[i].iter().map(ToString::to_string).collect();
+        format!("({})", values.join(", "))
+    }
+
+    fn member(&self, name: &str) -> Option<usize> {
+        self.names.iter().position(|n| n == name)
+    }
+}
+
+/// One dimension of the grid: a swept parameter or a zip group.
+pub(crate) enum Dim<'g> {
+    Axis(&'g GridParam),
+    Zip(&'g Zip),
+}
+
+/// The values a slice holds: parameter names with one value each (several for a zip tuple).
+type Held = Vec<(Vec<String>, Vec<GridValue>)>;
 
 pub(crate) struct Builder<'a> {
     pub ds: &'a Dataset,
     pub opts: &'a ReportOptions,
     /// Parameters of the points table (swept or fixed), in table order.
     pub grid: Vec<GridParam>,
+    /// Zip groups among the swept parameters (from the spec's `dims`).
+    pub zips: Vec<Zip>,
     /// The reference multipole on the ℓ grid (nearest to the requested one).
     pub ref_ell: Option<f64>,
     /// Distinct ℓ of the ell table.
@@ -109,7 +153,8 @@ pub(crate) struct Builder<'a> {
 
 impl<'a> Builder<'a> {
     fn new(ds: &'a Dataset, opts: &'a ReportOptions) -> Result<Self> {
-        let grid = read_grid(ds)?;
+        let mut grid = read_grid(ds)?;
+        let zips = read_zips(ds, &mut grid)?;
         let ells = match ds.scan(TableKind::Ell)? {
             Some(lf) => {
                 let df = ds.collect(
@@ -127,6 +172,7 @@ impl<'a> Builder<'a> {
             ds,
             opts,
             grid,
+            zips,
             ref_ell,
             ells,
             svgs: Vec::new(),
@@ -157,35 +203,127 @@ impl<'a> Builder<'a> {
         self.grid.iter().filter(|p| p.values.len() > 1)
     }
 
+    fn zip_of(&self, name: &str) -> Option<&Zip> {
+        self.zips.iter().find(|z| z.member(name).is_some())
+    }
+
+    /// The grid's dimensions in table order: a zip group where its first member stands.
+    pub fn dims(&self) -> Vec<Dim<'_>> {
+        let mut dims = Vec::new();
+        for p in self.axes() {
+            match self.zip_of(&p.name) {
+                Some(z) if z.names[0] == p.name => dims.push(Dim::Zip(z)),
+                Some(_) => {}
+                None => dims.push(Dim::Axis(p)),
+            }
+        }
+        dims
+    }
+
     /// Completed points.
     pub fn ok_points(&self) -> Result<LazyFrame> {
         let points = self.ds.points()?;
         Ok(points.filter(col(c::STATUS).cast(DataType::String).eq(lit(c::STATUS_OK))))
     }
 
-    /// Completed points, restricted to the reference value of every swept parameter
-    /// except those in `free`.
+    /// What a slice holds: every dimension with no member in `free` at its reference,
+    /// except that `pin` (a parameter and a value) holds its dimension at that value —
+    /// for a zip group, at the tuple holding it.
+    fn held(&self, free: &[&str], pin: Option<(&str, &GridValue)>) -> Held {
+        let mut held = Vec::new();
+        for dim in self.dims() {
+            match dim {
+                Dim::Axis(p) if free.contains(&p.name.as_str()) => {}
+                Dim::Axis(p) => {
+                    let value = match pin {
+                        Some((name, v)) if name == p.name => v.clone(),
+                        _ => p.reference.clone(),
+                    };
+                    held.push((vec![p.name.clone()], vec![value]));
+                }
+                Dim::Zip(z) if z.names.iter().any(|n| free.contains(&n.as_str())) => {}
+                Dim::Zip(z) => {
+                    let pinned = pin.and_then(|(name, v)| Some((z.member(name)?, v)));
+                    match pinned {
+                        Some((k, v)) => match z.tuples.iter().find(|t| t[k] == *v) {
+                            Some(t) => held.push((z.names.clone(), t.clone())),
+                            None => held.push((vec![z.names[k].clone()], vec![v.clone()])),
+                        },
+                        None => held.push((z.names.clone(), z.tuples[z.reference].clone())),
+                    }
+                }
+            }
+        }
+        held
+    }
+
+    /// Completed points, restricted to the reference value of every swept dimension
+    /// except those with a member in `free`.
     pub fn points_slice(&self, free: &[&str]) -> Result<LazyFrame> {
+        self.points_at(free, None)
+    }
+
+    /// [`Builder::points_slice`] with `pin`'s dimension held at `pin`'s value (a zip group
+    /// at the tuple holding it).
+    pub fn points_at(&self, free: &[&str], pin: Option<(&str, &GridValue)>) -> Result<LazyFrame> {
         let mut points = self.ok_points()?;
-        for p in self.axes().filter(|p| !free.contains(&p.name.as_str())) {
-            points = points.filter(p.filter());
+        for (names, values) in self.held(free, pin) {
+            for (name, value) in names.iter().zip(&values) {
+                points = points.filter(value_filter(name, value));
+            }
         }
         Ok(points)
     }
 
-    /// "at fwhm_deg = 15, nu0_ghz = 90": the reference values of the swept parameters
-    /// not in `free` (empty when nothing else was swept).
+    /// "Other swept parameters at fwhm_deg = 15, (kernel_model, beam_frequency_scaling) =
+    /// (approximate, false)." (empty when nothing else was swept).
     pub fn slice_text(&self, free: &[&str]) -> String {
+        self.slice_text_at(free, None)
+    }
+
+    /// [`Builder::slice_text`] of [`Builder::points_at`].
+    pub fn slice_text_at(&self, free: &[&str], pin: Option<(&str, &GridValue)>) -> String {
         let fixed: Vec<String> = self
-            .axes()
-            .filter(|p| !free.contains(&p.name.as_str()))
-            .map(|p| format!("{} = {}", p.name, p.reference))
+            .held(free, pin)
+            .into_iter()
+            .map(|(names, values)| {
+                if names.len() == 1 {
+                    format!("{} = {}", names[0], values[0])
+                } else {
+                    let values: Vec<String> = values.iter().map(ToString::to_string).collect();
+                    format!("({}) = ({})", names.join(", "), values.join(", "))
+                }
+            })
             .collect();
-        if fixed.is_empty() {
-            String::new()
-        } else {
-            format!("Other swept parameters at {}.", fixed.join(", "))
+        // A zip member that is not free still varies, together with the free one.
+        let coupled: Vec<String> = self
+            .zips
+            .iter()
+            .filter_map(|z| {
+                let (varied, along): (Vec<&String>, Vec<&String>) =
+                    z.names.iter().partition(|n| free.contains(&n.as_str()));
+                (!varied.is_empty() && !along.is_empty()).then(|| {
+                    format!(
+                        "{} varies with {} ({} zipped: {})",
+                        join(&along),
+                        join(&varied),
+                        z.label(),
+                        (0..z.tuples.len())
+                            .map(|i| z.tuple_text(i))
+                            .collect::<Vec<_>>()
+                            .join(", ")
+                    )
+                })
+            })
+            .collect();
+        let mut text = Vec::new();
+        if !fixed.is_empty() {
+            text.push(format!("Other swept parameters at {}.", fixed.join(", ")));
         }
+        if !coupled.is_empty() {
+            text.push(format!("{}.", coupled.join("; ")));
+        }
+        text.join(" ")
     }
 
     /// A table joined with the sliced points on `point_id`; `None` when the table was
@@ -245,6 +383,18 @@ impl<'a> Builder<'a> {
         plot: &Plot,
         caption: String,
     ) -> Result<()> {
+        self.add_figure_with(section, slug, plot, caption, Vec::new())
+    }
+
+    /// [`Builder::add_figure`] with small tables shown under the figure.
+    pub fn add_figure_with(
+        &mut self,
+        section: &mut Section,
+        slug: &str,
+        plot: &Plot,
+        caption: String,
+        tables: Vec<Table>,
+    ) -> Result<()> {
         let id = format!("fig{}-{}", section.number, slug);
         let file = format!("{id}.svg");
         let svg = render_svg(&id, plot)?;
@@ -258,6 +408,7 @@ impl<'a> Builder<'a> {
             title: plot.title.clone(),
             caption,
             table: wide_table(plot),
+            tables,
         });
         Ok(())
     }
@@ -295,6 +446,24 @@ fn spec_name(spec: &str) -> Option<String> {
     })
 }
 
+/// A parameter column of a points query as grid values (numbers or text).
+fn grid_values(ds: &Dataset, df: &DataFrame, name: &str, numeric: bool) -> Result<Vec<GridValue>> {
+    let err = |e| table_err(ds, TableKind::Points, e);
+    Ok(if numeric {
+        f64_column(df, name)
+            .map_err(err)?
+            .into_iter()
+            .map(GridValue::Num)
+            .collect()
+    } else {
+        str_column(df, name)
+            .map_err(err)?
+            .into_iter()
+            .map(GridValue::Text)
+            .collect()
+    })
+}
+
 /// The distinct values of every parameter column of the points table.
 fn read_grid(ds: &Dataset) -> Result<Vec<GridParam>> {
     let points = ds.points()?;
@@ -315,19 +484,7 @@ fn read_grid(ds: &Dataset) -> Result<Vec<GridParam>> {
                 .agg([len()])
                 .sort([name.as_str()], SortMultipleOptions::default()),
         )?;
-        let values: Vec<GridValue> = if dtype.is_primitive_numeric() {
-            f64_column(&df, name)
-                .map_err(|e| table_err(ds, TableKind::Points, e))?
-                .into_iter()
-                .map(GridValue::Num)
-                .collect()
-        } else {
-            str_column(&df, name)
-                .map_err(|e| table_err(ds, TableKind::Points, e))?
-                .into_iter()
-                .map(GridValue::Text)
-                .collect()
-        };
+        let values = grid_values(ds, &df, name, dtype.is_primitive_numeric())?;
         let reference = reference_value(name, &values);
         grid.push(GridParam {
             name: name.to_string(),
@@ -336,6 +493,91 @@ fn read_grid(ds: &Dataset) -> Result<Vec<GridParam>> {
         });
     }
     Ok(grid)
+}
+
+/// Names of the zip groups of the normalized spec (`dims` entries with several
+/// parameters); empty when the spec is not recorded or has no `dims`.
+fn spec_zip_names(spec: &str) -> Vec<Vec<String>> {
+    let Ok(value) = serde_json::from_str::<serde_json::Value>(spec) else {
+        return Vec::new();
+    };
+    value
+        .get("dims")
+        .and_then(|d| d.as_array())
+        .into_iter()
+        .flatten()
+        .filter_map(|dim| dim.as_object())
+        .filter(|dim| dim.len() > 1)
+        .map(|dim| dim.keys().cloned().collect())
+        .collect()
+}
+
+/// The zip groups among the swept parameters, with their tuples read from the points
+/// table; sets each member's reference to the group's reference tuple (the one holding
+/// most registry defaults, the first on a tie).
+fn read_zips(ds: &Dataset, grid: &mut [GridParam]) -> Result<Vec<Zip>> {
+    let Some(spec) = ds.meta(c::META_SPEC) else {
+        return Ok(Vec::new());
+    };
+    let points = ds.points()?;
+    let mut zips = Vec::new();
+    for members in spec_zip_names(spec) {
+        // Table order; members that the grid does not sweep are not part of the dimension.
+        let names: Vec<String> = grid
+            .iter()
+            .filter(|p| p.values.len() > 1 && members.contains(&p.name))
+            .map(|p| p.name.clone())
+            .collect();
+        if names.len() < 2 {
+            continue;
+        }
+        let keys: Vec<Expr> = names.iter().map(|n| col(n.as_str())).collect();
+        let df = ds.collect(
+            TableKind::Points,
+            points
+                .clone()
+                .group_by(keys)
+                .agg([len()])
+                .sort(names.clone(), SortMultipleOptions::default()),
+        )?;
+        let mut columns = Vec::new();
+        for name in &names {
+            let numeric = grid
+                .iter()
+                .find(|p| p.name == *name)
+                .is_some_and(|p| matches!(p.values[0], GridValue::Num(_)));
+            columns.push(grid_values(ds, &df, name, numeric)?);
+        }
+        let tuples: Vec<Vec<GridValue>> = (0..df.height())
+            .map(|i| columns.iter().map(|col| col[i].clone()).collect())
+            .collect();
+        if tuples.is_empty() {
+            continue;
+        }
+        let defaults: Vec<GridValue> = names
+            .iter()
+            .map(|n| {
+                let p = grid.iter().find(|p| p.name == *n).expect("a grid member");
+                p.reference.clone()
+            })
+            .collect();
+        let score = |t: &Vec<GridValue>| t.iter().zip(&defaults).filter(|(a, b)| a == b).count();
+        let reference = (0..tuples.len())
+            .rev()
+            .max_by_key(|&i| score(&tuples[i]))
+            .unwrap_or(0);
+        for (k, name) in names.iter().enumerate() {
+            if let Some(p) = grid.iter_mut().find(|p| p.name == *name) {
+                p.reference = tuples[reference][k].clone();
+            }
+        }
+        zips.push(Zip {
+            names,
+            tuples,
+            reference,
+        });
+    }
+    Ok(zips)
 }
 
 /// The registry default when swept, else (numbers) the value nearest to it, else the first.
@@ -365,7 +607,7 @@ fn reference_value(name: &str, values: &[GridValue]) -> GridValue {
 fn wide_table(plot: &Plot) -> Table {
     let mut columns = vec![plot.x.label.clone()];
     let mut getters: Vec<Vec<(f64, f64)>> = Vec::new();
-    for s in &plot.series {
+    for s in plot.series.iter().filter(|s| s.tabulated) {
         columns.push(s.label.clone());
         getters.push(s.points.clone());
     }

@@ -1,4 +1,7 @@
-//! Section 7: provenance (file metadata, the spec, the command line, wall-time statistics).
+//! Section 7: provenance (file metadata, the spec, the sweep's runs from `sweep.json`,
+//! the report's own command line, wall-time statistics).
+
+use bbi_sweep::{Manifest, RunRecord};
 
 use super::Builder;
 use crate::columns as c;
@@ -54,6 +57,8 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
         b.ds.written_at
             .map_or_else(|| "unknown".to_string(), iso8601),
     ));
+    let runs = recorded_runs(b, &mut s);
+    let has_runs = runs.is_some();
     let inv = &b.opts.invocation;
     s.facts.push(Fact::new("Report command", &inv.command_line));
     s.facts
@@ -62,6 +67,10 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
         .push(Fact::new("Threads on the report machine", inv.threads));
     s.facts
         .push(Fact::new("bbi-report version", env!("CARGO_PKG_VERSION")));
+
+    if let Some(runs) = runs {
+        s.tables.push(runs_table(runs));
+    }
 
     let df = b.collect(
         TableKind::Points,
@@ -131,5 +140,128 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
                  this spec reproduces the tables bit for bit, whatever the number of threads or \
                  shards."
         .to_string();
+    if has_runs {
+        s.reading.push_str(
+            " The runs table lists each `bbi sweep` that computed points into the folder \
+             (the first run, every --resume, every shard): when it started, on which machine \
+             and how many threads, how long it took. The report command is only the one \
+             that rendered this page.",
+        );
+    }
     Ok(s)
+}
+
+/// The runs recorded in the parts' `sweep.json`, or `None` when no part has one (tables
+/// written by other tools). Unreadable manifests, and manifests older than run
+/// records, are stated as facts.
+fn recorded_runs(b: &Builder, s: &mut Section) -> Option<Vec<RunRecord>> {
+    let mut runs = Vec::new();
+    let mut found = false;
+    for part in &b.ds.parts {
+        match Manifest::read(part) {
+            Ok(Some(m)) => {
+                found = true;
+                runs.extend(m.runs);
+            }
+            Ok(None) => {}
+            Err(e) => s
+                .facts
+                .push(Fact::new("Sweep runs", format!("unreadable: {e}"))),
+        }
+    }
+    if found && runs.is_empty() {
+        s.facts.push(Fact::new(
+            "Sweep runs",
+            "not recorded (sweep.json predates run records)",
+        ));
+    }
+    (!runs.is_empty()).then_some(runs)
+}
+
+/// One row per run, oldest first.
+fn runs_table(mut runs: Vec<RunRecord>) -> Table {
+    // Stable: runs started in the same second keep their order in sweep.json.
+    runs.sort_by(|a, b| a.started_at.cmp(&b.started_at));
+    let mut t = Table::new(
+        "Sweep runs (from sweep.json)",
+        &[
+            "shard",
+            "started (UTC)",
+            "host",
+            "command line",
+            "threads",
+            "wall time (s)",
+            "points run",
+        ],
+    );
+    t.rows = runs
+        .into_iter()
+        .map(|r| {
+            vec![
+                r.shard.unwrap_or_else(|| "all".to_string()),
+                r.started_at,
+                r.host.unwrap_or_else(|| "unknown".to_string()),
+                r.command_line,
+                r.threads.to_string(),
+                sig(r.wall_time_s, 3),
+                if r.interrupted {
+                    format!("{} (interrupted)", r.points_run)
+                } else {
+                    r.points_run.to_string()
+                },
+            ]
+        })
+        .collect();
+    t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn run(shard: Option<&str>, started_at: &str, points_run: u64, interrupted: bool) -> RunRecord {
+        RunRecord {
+            shard: shard.map(str::to_string),
+            started_at: started_at.to_string(),
+            command_line: "bbi sweep sweeps/a.toml --out 'my results'".to_string(),
+            host: (points_run > 0).then(|| "node7".to_string()),
+            threads: 4,
+            wall_time_s: 12.345_6,
+            points_run,
+            interrupted,
+        }
+    }
+
+    #[test]
+    fn runs_are_listed_oldest_first_with_their_shard() {
+        let t = runs_table(vec![
+            run(Some("1/2"), "2026-12-13T10:00:00Z", 0, false),
+            run(Some("0/2"), "2026-12-13T09:00:00Z", 7, true),
+        ]);
+        assert_eq!(t.columns.len(), 7);
+        assert_eq!(
+            t.rows,
+            vec![
+                vec![
+                    "0/2",
+                    "2026-12-13T09:00:00Z",
+                    "node7",
+                    "bbi sweep sweeps/a.toml --out 'my results'",
+                    "4",
+                    "12.3",
+                    "7 (interrupted)"
+                ],
+                vec![
+                    "1/2",
+                    "2026-12-13T10:00:00Z",
+                    "unknown",
+                    "bbi sweep sweeps/a.toml --out 'my results'",
+                    "4",
+                    "12.3",
+                    "0"
+                ],
+            ]
+        );
+        assert_eq!(runs_table(vec![run(None, "x", 1, false)]).rows[0][0], "all");
+    }
 }

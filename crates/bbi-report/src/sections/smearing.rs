@@ -6,7 +6,7 @@ use polars::prelude::*;
 
 use super::{Builder, GridValue, group_xy, nearest};
 use crate::columns as c;
-use crate::context::{Fact, Section};
+use crate::context::{Fact, Section, Table};
 use crate::dataset::{TableKind, near, num};
 use crate::error::Result;
 use crate::format::{pct, sig};
@@ -168,6 +168,47 @@ pub(crate) fn optima_text(b: &Builder, best: &[Optimum]) -> String {
         pct(lo),
         pct(hi)
     )
+}
+
+/// The optima at an edge of the swept bandwidth range, in words ("" when none is): there
+/// the true optimum may lie outside the range.
+pub(crate) fn edge_text(best: &[Optimum]) -> String {
+    let (lo, hi) = best
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), o| {
+            (lo.min(o.row.bandwidth), hi.max(o.row.bandwidth))
+        });
+    let at = |edge: f64| {
+        best.iter()
+            .filter(|o| o.at_edge && o.row.bandwidth == edge)
+            .count()
+    };
+    let describe = |n: usize, edge: f64, side: &str, beyond: &str| {
+        let of = if n == best.len() {
+            if n == 1 {
+                "The optimum".to_string()
+            } else {
+                format!("All {n} optima")
+            }
+        } else {
+            format!("{n} of the {} optima", best.len())
+        };
+        format!(
+            "{of} {} at the {side} edge of the swept bandwidths ({}): the true optimum may be \
+             {beyond}, outside the swept range.",
+            if n == 1 { "sits" } else { "sit" },
+            pct(edge)
+        )
+    };
+    let mut parts = Vec::new();
+    let (n_hi, n_lo) = (at(hi), if lo < hi { at(lo) } else { 0 });
+    if n_hi > 0 {
+        parts.push(describe(n_hi, hi, "upper", "wider"));
+    }
+    if n_lo > 0 {
+        parts.push(describe(n_lo, lo, "lower", "narrower"));
+    }
+    parts.join(" ")
 }
 
 /// Most beams drawn in the trade-off figure (the summary table lists every one).
@@ -343,8 +384,29 @@ pub(crate) fn smearing(b: &mut Builder) -> Result<Section> {
                 .map(|o| (o.row.bandwidth, o.row.noise()))
                 .collect(),
         )
-        .with_markers(6),
+        .with_markers(6)
+        .untabulated(),
     );
+    let mut minima = Table::new(
+        "Minimum of each curve",
+        &["curve", "b* (optimal bandwidth)", "(0.20/b*)·K_sp", "note"],
+    );
+    minima.rows = best
+        .iter()
+        .filter(|o| beams.contains(&o.row.fwhm))
+        .map(|o| {
+            vec![
+                format!("FWHM {}° {}", sig(o.row.fwhm, 3), o.row.bandpass),
+                pct(o.row.bandwidth),
+                sig(o.row.noise(), 4),
+                if o.at_edge {
+                    "edge of the swept range".to_string()
+                } else {
+                    String::new()
+                },
+            ]
+        })
+        .collect();
     let all_beams = b.param(c::FWHM_DEG).map_or(0, |p| p.values.len());
     let beams_note = if beams.len() < all_beams {
         format!(
@@ -354,7 +416,7 @@ pub(crate) fn smearing(b: &mut Builder) -> Result<Section> {
     } else {
         String::new()
     };
-    b.add_figure(
+    b.add_figure_with(
         &mut s,
         "tradeoff",
         &trade,
@@ -363,6 +425,7 @@ pub(crate) fn smearing(b: &mut Builder) -> Result<Section> {
              black dots mark the minimum of each curve.{beams_note} {}",
             b.slice_text(&NOISE_FREE)
         ),
+        vec![minima],
     )?;
 
     let mut kappa = Plot::new(
@@ -379,24 +442,24 @@ pub(crate) fn smearing(b: &mut Builder) -> Result<Section> {
     )?;
 
     // The centroid shift is a refined-kernel quantity (0 for kernel_model = approximate):
-    // read it from the refined points when the sweep has both.
+    // read it from the refined points, holding kernel_model's dimension (a zip group, e.g.
+    // with beam_frequency_scaling) at its value `refined`.
     let refined = GridValue::Text("refined".to_string());
-    let shift_points = match b.param(c::KERNEL_MODEL) {
-        None => Some(b.points_slice(&free)?),
-        Some(p) if p.values.contains(&refined) => {
-            let mut free_model = free.to_vec();
-            free_model.push(c::KERNEL_MODEL);
-            Some(
-                b.points_slice(&free_model)?
-                    .filter(col(c::KERNEL_MODEL).eq(lit("refined"))),
-            )
-        }
-        Some(_) => None,
+    let shift_df = if b
+        .param(c::KERNEL_MODEL)
+        .is_some_and(|p| p.values.contains(&refined))
+    {
+        let pin = Some((c::KERNEL_MODEL, &refined));
+        let points = b.points_at(&free, pin)?.filter(
+            col(c::KERNEL_MODEL)
+                .cast(DataType::String)
+                .eq(lit("refined")),
+        );
+        ell_curves(b, points, &[c::ELL_CENTROID_SHIFT])?
+    } else {
+        None
     };
-    let shift_df = match shift_points {
-        Some(points) => ell_curves(b, points, &[c::ELL_CENTROID_SHIFT])?,
-        None => None,
-    };
+    let shift_slice = b.slice_text_at(&free, Some((c::KERNEL_MODEL, &refined)));
     let shift_note = if let Some(shift_df) = shift_df.filter(|d| d.height() > 0) {
         let mut shift = Plot::new(
             "Shift of the effective ℓ window (refined kernel)",
@@ -408,7 +471,7 @@ pub(crate) fn smearing(b: &mut Builder) -> Result<Section> {
             &mut s,
             "ell-shift",
             &shift,
-            format!("Paper Fig. 3 left, from the refined kernel.{style_note} {slice}"),
+            format!("Paper Fig. 3 left, from the refined kernel.{style_note} {shift_slice}"),
         )?;
         "the refined kernel (black-body weighting across the band) moves the multipole each \
          baseline actually measures by the plotted Δℓ."
@@ -437,13 +500,17 @@ pub(crate) fn smearing(b: &mut Builder) -> Result<Section> {
         ));
     }
     if !best.is_empty() {
-        reading.push(format!(
-            "Wider bands collect more photons (noise ∝ 0.20/b) but smear more; the product \
-             (0.20/b)·K_sp at ℓ = {} is lowest at {}. An optimum at the edge of the swept range \
-             means the true one may lie outside it.",
-            sig(ref_ell, 4),
-            optima_text(b, &best)
-        ));
+        reading.push(
+            format!(
+                "Wider bands collect more photons (noise ∝ 0.20/b) but smear more; the product \
+             (0.20/b)·K_sp at ℓ = {} is lowest at {}. {}",
+                sig(ref_ell, 4),
+                optima_text(b, &best),
+                edge_text(&best)
+            )
+            .trim_end()
+            .to_string(),
+        );
     }
     reading.push(format!(
         "κ1 is the same effect seen as a loss of effective beam area, and {shift_note}"
@@ -535,7 +602,9 @@ pub(crate) fn kernels(b: &mut Builder) -> Result<Section> {
             &plot,
             format!(
                 "Paper Fig. 2. Black: monochromatic kernel; solid colour: approximate broadband \
-                 kernel; dotted: refined kernel. {}",
+                 kernel; dotted: refined kernel. Each point's profiles hold all three kernels, whatever \
+                 its kernel_model (which selects only the kernel of the ℓ quantities of \
+                 sections 2 and 4). {}",
                 b.slice_text(&free)
             ),
         )?;

@@ -2,7 +2,7 @@
 
 use polars::prelude::*;
 
-use super::{Builder, leakage, smearing};
+use super::{Builder, Dim, leakage, smearing};
 use crate::columns as c;
 use crate::context::{Fact, Section, Table};
 use crate::dataset::TableKind;
@@ -37,9 +37,13 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
     s.facts.push(Fact::new("Points", total));
     s.facts.push(Fact::new("Completed", ok));
     s.facts.push(Fact::new("Failed", failed));
-    let axes: Vec<String> = b
-        .axes()
-        .map(|p| format!("{} ({})", p.name, p.values.len()))
+    let dims = b.dims();
+    let axes: Vec<String> = dims
+        .iter()
+        .map(|d| match d {
+            Dim::Axis(p) => format!("{} ({})", p.name, p.values.len()),
+            Dim::Zip(z) => format!("{} zipped ({})", z.label(), z.tuples.len()),
+        })
         .collect();
     s.facts.push(Fact::new(
         "Axes",
@@ -66,12 +70,12 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
         sig(b.opts.leakage_threshold, 3),
     ));
 
-    let (swept, fixed): (Vec<_>, Vec<_>) = b.grid.iter().partition(|p| p.values.len() > 1);
+    let fixed: Vec<_> = b.grid.iter().filter(|p| p.values.len() == 1).collect();
     let mut axes_table = Table::new("Grid swept", &["parameter", "unit", "values", "count"]);
-    axes_table.rows = swept
+    axes_table.rows = dims
         .iter()
-        .map(|p| {
-            vec![
+        .map(|d| match d {
+            Dim::Axis(p) => vec![
                 p.name.clone(),
                 c::unit(&p.name).to_string(),
                 p.values
@@ -80,7 +84,25 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
                     .collect::<Vec<_>>()
                     .join(", "),
                 p.values.len().to_string(),
-            ]
+            ],
+            Dim::Zip(z) => vec![
+                format!("{} zipped", z.label()),
+                if z.names.iter().all(|n| c::unit(n).is_empty()) {
+                    String::new()
+                } else {
+                    let units: Vec<&str> = z
+                        .names
+                        .iter()
+                        .map(|n| Some(c::unit(n)).filter(|u| !u.is_empty()).unwrap_or("—"))
+                        .collect();
+                    format!("({})", units.join(", "))
+                },
+                (0..z.tuples.len())
+                    .map(|i| z.tuple_text(i))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                z.tuples.len().to_string(),
+            ],
         })
         .collect();
     let mut fixed_table = Table::new(
@@ -140,10 +162,15 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
             ]);
         }
         if !best.is_empty() {
-            reading.push(format!(
-                "The noise term (0.20/b)·K_sp at ℓ = {ell} is lowest at {}.",
-                smearing::optima_text(b, &best)
-            ));
+            reading.push(
+                format!(
+                    "The noise term (0.20/b)·K_sp at ℓ = {ell} is lowest at {}. {}",
+                    smearing::optima_text(b, &best),
+                    smearing::edge_text(&best)
+                )
+                .trim_end()
+                .to_string(),
+            );
         }
         s.tables.push(t);
     }

@@ -64,6 +64,7 @@ pub struct Pt {
     pub n_subbands: i64,
     pub law: &'static str,
     pub fwhm: f64,
+    pub kernel_model: &'static str,
 }
 
 impl Pt {
@@ -99,6 +100,7 @@ pub fn grid() -> Vec<Pt> {
                             n_subbands,
                             law,
                             fwhm,
+                            kernel_model: "refined",
                         });
                     }
                 }
@@ -112,22 +114,31 @@ pub fn grid() -> Vec<Pt> {
     pts
 }
 
-fn metadata() -> Vec<(String, String)> {
-    let spec = r#"{"name":"fixture","seed":42,"stages":["analytic","mc"]}"#;
+/// Spec hash of the fixture's tables.
+pub const SPEC_HASH: &str = "f1x7u5e";
+
+/// The fixture's spec (no `dims`: the report then treats every swept column as its own
+/// dimension).
+const SPEC: &str = r#"{"name":"fixture","seed":42,"stages":["analytic","mc"]}"#;
+
+/// The zipped fixture's spec: fwhm_deg and kernel_model swept as one `[[zip]]` dimension.
+const ZIPPED_SPEC: &str = r#"{"name":"fixture","seed":42,"stages":["analytic","mc"],"dims":[{"bandwidth":[0.1,0.2,0.3,0.4]},{"bandpass":["gaussian","tophat"]},{"n_subbands":[1,2,4]},{"fwhm_deg":[15.0,20.0],"kernel_model":["approximate","refined"]},{"phase_law":["constant","linear"]}]}"#;
+
+fn metadata(hash: &str, spec: &str) -> Vec<(String, String)> {
     vec![
         ("bbi.schema_version".into(), "1".into()),
         ("bbi.version".into(), "0.1.0".into()),
         ("bbi.git_sha".into(), "0123abc".into()),
-        ("bbi.spec_hash".into(), "f1x7u5e".into()),
+        ("bbi.spec_hash".into(), hash.into()),
         ("bbi.spec".into(), spec.into()),
     ]
 }
 
-fn write(dir: &Path, name: &str, mut df: DataFrame) {
+fn write(dir: &Path, name: &str, mut df: DataFrame, (hash, spec): (&str, &str)) {
     std::fs::create_dir_all(dir).unwrap();
     let file = File::create(dir.join(name)).unwrap();
     ParquetWriter::new(file.try_clone().unwrap())
-        .with_key_value_metadata(Some(KeyValueMetadata::from_static(metadata())))
+        .with_key_value_metadata(Some(KeyValueMetadata::from_static(metadata(hash, spec))))
         .finish(&mut df)
         .unwrap();
     // A fixed file time, so that the report's provenance is reproducible.
@@ -161,7 +172,7 @@ fn points_df(pts: &[Pt]) -> DataFrame {
         "phase_law" => pts.iter().map(|p| p.law).collect::<Vec<_>>(),
         "n_horns" => vec![16i64; pts.len()],
         "n_maps" => vec![10i64; pts.len()],
-        "kernel_model" => vec!["refined"; pts.len()],
+        "kernel_model" => pts.iter().map(|p| p.kernel_model).collect::<Vec<_>>(),
         "mc_run" => pts.iter().map(Pt::has_mc).collect::<Vec<_>>(),
         "seed" => pts.iter().map(|p| 1000 + p.id).collect::<Vec<_>>(),
         "leakage" => leakage,
@@ -286,12 +297,39 @@ pub const ALL: Tables = Tables {
     mc: true,
 };
 
-/// Writes the fixture into `dir` (fresh), split over `shards` sub-folders when > 1.
+/// Writes the fixture into `dir` (fresh), split over `dir/shards/<i>` when `shards` > 1.
 pub fn write_fixture(dir: &Path, shards: usize, tables: Tables) -> PathBuf {
+    write_fixture_hashed(dir, shards, tables, SPEC_HASH)
+}
+
+/// [`write_fixture`] with the tables recording `hash` as their spec hash.
+pub fn write_fixture_hashed(dir: &Path, shards: usize, tables: Tables, hash: &str) -> PathBuf {
+    write_points(dir, shards, tables, (hash, SPEC), &grid())
+}
+
+/// The fixture with fwhm_deg and kernel_model zipped: (15, approximate), (20, refined).
+pub fn write_zipped_fixture(dir: &Path) -> PathBuf {
+    let mut pts = grid();
+    for p in &mut pts {
+        p.kernel_model = if p.fwhm == 15.0 {
+            "approximate"
+        } else {
+            "refined"
+        };
+    }
+    write_points(dir, 1, ALL, ("z1pp3d", ZIPPED_SPEC), &pts)
+}
+
+fn write_points(
+    dir: &Path,
+    shards: usize,
+    tables: Tables,
+    meta: (&str, &str),
+    pts: &[Pt],
+) -> PathBuf {
     if dir.exists() {
         std::fs::remove_dir_all(dir).unwrap();
     }
-    let pts = grid();
     for shard in 0..shards {
         let mine: Vec<Pt> = pts
             .iter()
@@ -301,15 +339,15 @@ pub fn write_fixture(dir: &Path, shards: usize, tables: Tables) -> PathBuf {
         let part = if shards == 1 {
             dir.to_path_buf()
         } else {
-            dir.join(format!("shard-{shard}-of-{shards}"))
+            dir.join("shards").join(shard.to_string())
         };
-        write(&part, "points.parquet", points_df(&mine));
-        write(&part, "ell.parquet", ell_df(&mine));
+        write(&part, "points.parquet", points_df(&mine), meta);
+        write(&part, "ell.parquet", ell_df(&mine), meta);
         if tables.kernels {
-            write(&part, "kernels.parquet", kernels_df(&mine));
+            write(&part, "kernels.parquet", kernels_df(&mine), meta);
         }
         if tables.mc {
-            write(&part, "mc_spectra.parquet", mc_df(&mine));
+            write(&part, "mc_spectra.parquet", mc_df(&mine), meta);
         }
     }
     dir.to_path_buf()
