@@ -541,3 +541,46 @@ fn more_shards_than_the_cluster_allows_are_refused_before_submitting() {
         "nothing submitted"
     );
 }
+
+#[test]
+fn failed_points_still_merge_and_report() {
+    if !slurm_available("failed_points_still_merge_and_report") {
+        return;
+    }
+    let dir = scratch("e2e-failed");
+    // Four points, one per shard; the two with N_φ = 2 fail: it leaves only 0 and π phase
+    // differences, and the design matrix is singular.
+    let spec = dir.join("fail.toml");
+    fs::write(
+        &spec,
+        "name = \"fail\"\nstages = [\"analytic\", \"mc\"]\nell = [100, 200]\n[fixed]\n\
+         n_horns = 4\nn_maps = 2\nn_freq = 8\n[axes]\nn_phases = [2, 6]\nbandwidth = [0.1, 0.25]\n",
+    )
+    .unwrap();
+    let out = dir.join("results");
+    let (array, merge, _) = submit(&spec, &out, &[]);
+    let array = array.expect("array job submitted");
+    let states = wait_for(&merge, &out);
+    assert_eq!(states, ["COMPLETED"], "merge job\n{}", logs(&out));
+    assert_eq!(wait_for(&array, &out), ["COMPLETED"; 4], "array tasks");
+    let logged = logs(&out);
+    assert!(
+        logged.contains("bbi slurm: the merged sweep has failed points"),
+        "{logged}"
+    );
+    assert!(
+        out.join("report").is_dir(),
+        "the report is rendered\n{logged}"
+    );
+    let (rows, _) = table(&out.join("points.parquet"));
+    let count = |status: &str| {
+        rows.iter()
+            .filter(|r| r.contains(&format!("status=\"{status}\"")))
+            .count()
+    };
+    assert_eq!(
+        (rows.len(), count("failed"), count("ok")),
+        (4, 2, 2),
+        "{rows:?}"
+    );
+}

@@ -224,13 +224,13 @@ fn instrument(args: &Args) -> anyhow::Result<Instrument> {
     if !(args.nu0_ghz.is_finite() && args.nu0_ghz > 0.0) {
         return Err(usage(
             "--nu0-ghz",
-            format!("invalid nu0_ghz = {}: must be > 0", args.nu0_ghz),
+            format!("invalid nu0_ghz = {}: must be finite and > 0", args.nu0_ghz),
         ));
     }
     if !(args.t_cmb_k.is_finite() && args.t_cmb_k > 0.0) {
         return Err(usage(
             "--t-cmb-k",
-            format!("invalid t_cmb_k = {}: must be > 0", args.t_cmb_k),
+            format!("invalid t_cmb_k = {}: must be finite and > 0", args.t_cmb_k),
         ));
     }
     let from = match args.bandwidth_convention {

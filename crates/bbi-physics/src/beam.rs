@@ -22,7 +22,7 @@ impl Beam {
             return Err(PhysicsError::OutOfRange {
                 parameter: "fwhm_deg",
                 value: fwhm_deg,
-                reason: "must be > 0",
+                reason: "must be finite and > 0",
             });
         }
         let sigma = fwhm_deg.to_radians() / (8.0 * 2f64.ln()).sqrt();

@@ -55,7 +55,7 @@ pub(crate) fn check_positive(parameter: &'static str, value: f64) -> Result<f64,
         Err(PhysicsError::OutOfRange {
             parameter,
             value,
-            reason: "must be > 0",
+            reason: "must be finite and > 0",
         })
     }
 }

@@ -103,13 +103,48 @@ impl Dataset {
             });
         }
         spec_hashes.retain(|h| h != UNRECORDED);
-        Ok(Self {
+        let ds = Self {
             roots: roots.to_vec(),
             parts,
             metadata,
             spec_hashes,
             written_at,
-        })
+        };
+        ds.check_disjoint()?;
+        Ok(ds)
+    }
+
+    /// Parts of one sweep must hold different points (shards), not the same ones twice
+    /// (a merged folder beside its own shards).
+    fn check_disjoint(&self) -> Result<()> {
+        if self.parts.len() < 2 {
+            return Ok(());
+        }
+        let df = self.collect(
+            TableKind::Points,
+            self.points()?.select([
+                len().alias("rows"),
+                col(c::POINT_ID).n_unique().alias("unique"),
+            ]),
+        )?;
+        let count = |name: &str| {
+            f64_column(&df, name)
+                .map_err(|source| self.table_error(TableKind::Points, source))
+                .map(|v| v.first().copied().unwrap_or(0.0))
+        };
+        let (rows, unique) = (count("rows")?, count("unique")?);
+        if rows > unique {
+            return Err(ReportError::OverlappingParts {
+                repeated: (rows - unique) as u64,
+                parts: self
+                    .parts
+                    .iter()
+                    .map(|p| p.display().to_string())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            });
+        }
+        Ok(())
     }
 
     /// Value of one file metadata key.

@@ -21,6 +21,16 @@ pub enum ReportError {
         /// The folders grouped by spec hash.
         parts: String,
     },
+    /// The folders hold the same points more than once (e.g. a merged folder and its shards).
+    #[error(
+        "{repeated} point(s) appear in more than one of {parts}: give the merged folder or its shards, not both"
+    )]
+    OverlappingParts {
+        /// Rows beyond the first of each point_id.
+        repeated: u64,
+        /// The folders.
+        parts: String,
+    },
     /// The path given as a results folder is not a folder.
     #[error("{path}: not a folder (give a results folder, e.g. results/<sweep name>)")]
     NotAFolder {
@@ -87,6 +97,7 @@ impl ReportError {
             Self::NoResults { .. }
                 | Self::NotAFolder { .. }
                 | Self::MixedSweeps { .. }
+                | Self::OverlappingParts { .. }
                 | Self::InvalidOption { .. }
         )
     }

@@ -64,27 +64,9 @@ pub fn utc_now() -> String {
     iso8601(secs)
 }
 
-/// Seconds since the Unix epoch as an ISO 8601 UTC timestamp (proleptic Gregorian).
-pub fn iso8601(unix_secs: u64) -> String {
-    let days = (unix_secs / 86_400) as i64;
-    let rem = unix_secs % 86_400;
-    // Civil-from-days (H. Hinnant's algorithm).
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
-        rem / 3600,
-        (rem / 60) % 60,
-        rem % 60
-    )
-}
+/// ISO 8601 UTC timestamp of a Unix time: the sweep's formatter, so report and
+/// sweep.json dates read alike.
+pub use bbi_sweep::rfc3339_utc as iso8601;
 
 #[cfg(test)]
 mod tests {

@@ -408,7 +408,7 @@ where
             ))
             .map_err(|x| e(&x))?;
     }
-    for s in &plot.series {
+    for (k, s) in plot.series.iter().enumerate() {
         let mut pts = visible(&s.points, plot);
         // Points beyond the clip range move onto its edge, marked by a triangle.
         let mut beyond = Vec::new();
@@ -449,9 +449,11 @@ where
         chart
             .draw_series(beyond.iter().map(|&(p, up)| {
                 let tip = if up { -7 } else { 7 };
+                // Series side by side, so that edge markers at the same ℓ stay visible.
+                let dx = 5 * (k % 3) as i32 - 5;
                 EmptyElement::at(p)
                     + Polygon::new(
-                        vec![(-6, -tip / 7), (6, -tip / 7), (0, tip)],
+                        vec![(dx - 5, -tip / 7), (dx + 5, -tip / 7), (dx, tip)],
                         color.filled(),
                     )
             }))
@@ -553,6 +555,40 @@ mod tests {
         assert!(svg.contains("b = 20%"));
         // The zero cannot be shown on a log axis: it is dropped, the line has two points.
         assert!(svg.contains("<polyline"));
+    }
+
+    #[test]
+    fn clipped_points_sit_on_the_edge_as_triangles() {
+        let mut plot = Plot::new("err", Axis::linear("ℓ"), Axis::linear("rel. error"));
+        plot.series.push(
+            Series::line(
+                "BB",
+                palette(2),
+                Stroke::Dotted,
+                // Negative x, so that the largest tick label is the y axis's.
+                vec![(-3.0, 0.1), (-2.0, 3.0e4), (-1.0, -0.2)],
+            )
+            .with_markers(4),
+        );
+        // The largest number printed as a text element (the top y tick).
+        let top_tick = |svg: &str| {
+            svg.split('>')
+                .filter_map(|t| t.split('<').next()?.trim().parse::<f64>().ok())
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        let unclipped = render_svg("u", &plot).unwrap();
+        assert!(top_tick(&unclipped) > 1e4, "the huge error sets the range");
+        plot.y_clip = Some((-0.5, 0.5));
+        let svg = render_svg("c", &plot).unwrap();
+        let top = top_tick(&svg);
+        assert!((0.4..=0.5).contains(&top), "top tick {top}");
+        // Two in-range circles, one triangle (a polygon) for the clipped point.
+        assert_eq!(
+            svg.matches("<circle").count(),
+            2 + 1,
+            "2 markers + the legend's"
+        );
+        assert_eq!(svg.matches("<polygon").count(), 1);
     }
 
     #[test]

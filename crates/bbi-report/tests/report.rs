@@ -428,6 +428,15 @@ fn folders_of_different_sweeps_are_refused() {
     // Shards of one sweep given explicitly still open as one dataset.
     let shards = [b.join("shards").join("0"), b.join("shards").join("1")];
     assert_eq!(Dataset::open(&shards).unwrap().parts.len(), 2);
+    // The same sweep twice (a merged folder beside its own shards) would count points twice.
+    let a_shards = write_fixture(&tmp("sweep-a-shards"), 2, ALL);
+    let err = Dataset::open(&[a.clone(), a_shards]).unwrap_err();
+    assert!(err.is_bad_input());
+    assert!(
+        err.to_string()
+            .starts_with("96 point(s) appear in more than one"),
+        "{err}"
+    );
     // A folder of unrelated results folders is not searched.
     let parent = tmp("unrelated");
     std::fs::create_dir_all(&parent).unwrap();

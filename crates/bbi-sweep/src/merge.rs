@@ -12,7 +12,7 @@ use crate::grid::Shard;
 use crate::runner::{Manifest, RunRecord};
 use crate::schema::{Table, meta};
 use crate::spec::Spec;
-use crate::store::{Provenance, failures, point_ids, read_table, write_tables};
+use crate::store::{Provenance, failures, point_ids, read_table, remove_parts, write_tables};
 
 /// What a merge produced.
 #[derive(Debug, Clone, PartialEq)]
@@ -95,10 +95,53 @@ fn read_input(dir: &Path) -> Result<Input, SweepError> {
     })
 }
 
+/// The shard folders must come from one split `I/N` (same N, each I once): shards of
+/// different splits overlap and leave gaps.
+fn check_split(read: &[Input]) -> Result<(), SweepError> {
+    let sharded: Vec<(&Input, Shard)> = read
+        .iter()
+        .filter_map(|i| i.shard.map(|s| (i, s)))
+        .collect();
+    let Some(&(first, s0)) = sharded.first() else {
+        return Ok(());
+    };
+    if let Some((other, s)) = sharded.iter().find(|(_, s)| s.count != s0.count) {
+        return Err(SweepError::Merge(format!(
+            "the folders come from different splits: {} holds shard {s0}, {} holds shard {s}; \
+             merge the N shards of one split",
+            first.dir.display(),
+            other.dir.display()
+        )));
+    }
+    let mut seen: HashMap<u64, &Path> = HashMap::new();
+    for (input, s) in &sharded {
+        if let Some(prev) = seen.insert(s.index, &input.dir) {
+            return Err(SweepError::Merge(format!(
+                "shard {s} is given twice: {} and {}",
+                prev.display(),
+                input.dir.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Merges complete shard folders into `out`.
 pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, SweepError> {
     if inputs.is_empty() {
         return Err(SweepError::Merge("no input folders given".to_owned()));
+    }
+    let same = |a: &Path| match (std::fs::canonicalize(a), std::fs::canonicalize(out)) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => false,
+    };
+    if let Some(input) = inputs.iter().find(|i| same(i)) {
+        return Err(SweepError::Conflict(format!(
+            "--out {} is the input folder {}: merging would replace its tables; choose \
+             another --out",
+            out.display(),
+            input.display()
+        )));
     }
     let read: Vec<Input> = inputs
         .iter()
@@ -138,6 +181,7 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, SweepError>
             "the stored spec does not match its stored hash",
         ));
     }
+    check_split(&read)?;
     let mut owner: HashMap<u64, usize> = HashMap::new();
     let mut duplicates = Vec::new();
     for (k, input) in read.iter().enumerate() {
@@ -217,6 +261,9 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, SweepError>
     }
     failed.sort_by_key(|f| f.0);
     write_tables(out, &spec, &prov, &tables)?;
+    // Batches an unfinished run into `out` left: the merged tables replace them, and
+    // `.parts/` would mark the folder as unfinished.
+    remove_parts(out)?;
     Ok(MergeSummary {
         n_points: n,
         n_inputs: inputs.len(),

@@ -135,10 +135,18 @@ pub(crate) fn evaluate(spec: &Spec, point: Point) -> PointOutcome {
         }
     }
     let mut mc = None;
+    let mut singular_condition_number = None;
     if mc_run {
         match guarded(|| {
             let config = mc_config(&point).map_err(bbi_sim::SimError::from)?;
-            bbi_sim::run(&config)
+            bbi_sim::run(&config).inspect_err(|e| {
+                if let bbi_sim::SimError::Singular {
+                    condition_number, ..
+                } = e
+                {
+                    singular_condition_number = Some(*condition_number);
+                }
+            })
         }) {
             Ok(r) => mc = Some(r),
             Err(e) => errors.push(format!("mc: {e}")),
@@ -152,5 +160,6 @@ pub(crate) fn evaluate(spec: &Spec, point: Point) -> PointOutcome {
         ell,
         kernels,
         mc,
+        singular_condition_number,
     }
 }

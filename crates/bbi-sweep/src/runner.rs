@@ -432,6 +432,39 @@ fn previous(out: &Path) -> Result<(Vec<[RecordBatch; 4]>, bool), SweepError> {
     Ok((vec![[a, b, c, d]], false))
 }
 
+/// A folder without `sweep.json` is not ours: refuse it unless it is empty (or absent),
+/// rather than overwrite what it holds.
+fn refuse_foreign_files(out: &Path) -> Result<(), SweepError> {
+    const SHOWN: usize = 5;
+    let mut names: Vec<String> = match fs::read_dir(out) {
+        Ok(entries) => entries
+            .map(|e| {
+                e.map(|e| e.file_name().to_string_lossy().into_owned())
+                    .map_err(|err| SweepError::io(out, err))
+            })
+            .collect::<Result<_, _>>()?,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(SweepError::io(out, e)),
+    };
+    if names.is_empty() {
+        return Ok(());
+    }
+    names.sort();
+    let more = names.len().saturating_sub(SHOWN);
+    names.truncate(SHOWN);
+    Err(SweepError::Conflict(format!(
+        "{} is not empty and holds no {MANIFEST} (it holds {}{}), so it is not a results \
+         folder of bbi sweep; choose another --out (a new or empty folder)",
+        out.display(),
+        names.join(", "),
+        if more > 0 {
+            format!(" and {more} more")
+        } else {
+            String::new()
+        }
+    )))
+}
+
 /// Checks the folder against the spec and records the spec in `sweep.json`; returns the
 /// folder's manifest.
 fn prepare(spec: &Spec, opts: &RunOptions<'_>) -> Result<Manifest, SweepError> {
@@ -465,6 +498,7 @@ fn prepare(spec: &Spec, opts: &RunOptions<'_>) -> Result<Manifest, SweepError> {
         }
         return Ok(old);
     }
+    refuse_foreign_files(out)?;
     fs::create_dir_all(out).map_err(|e| SweepError::io(out, e))?;
     new.write(out)?;
     Ok(new)

@@ -17,7 +17,7 @@ pub mod meta {
     pub const SCHEMA_VERSION: &str = "bbi.schema_version";
     /// Version of the bbi binary that wrote the file.
     pub const VERSION: &str = "bbi.version";
-    /// Git commit of the bbi sources, when known.
+    /// Git commit the bbi binary was built from (see docs/schema.md), when known.
     pub const GIT_SHA: &str = "bbi.git_sha";
     /// SHA-256 of the normalized spec.
     pub const SPEC_HASH: &str = "bbi.spec_hash";

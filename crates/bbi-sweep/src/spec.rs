@@ -188,6 +188,50 @@ impl Spec {
     }
 }
 
+/// Number of values a value list declares, without building them: an array's length, a
+/// `linspace`/`logspace`'s n (0 when malformed: reported when the values are built).
+fn declared_len(v: &Val<'_>) -> u64 {
+    match v.get_ref() {
+        DeValue::Array(items) => items.len() as u64,
+        DeValue::Table(t) => t
+            .iter()
+            .next()
+            .and_then(|(_, args)| args.get_ref().as_array()?.get(2).cloned())
+            .and_then(|n| match n.get_ref() {
+                DeValue::Integer(i) => u64::from_str_radix(i.as_str(), i.radix()).ok(),
+                DeValue::Float(f) => f
+                    .as_str()
+                    .parse::<f64>()
+                    .ok()
+                    .filter(|x| x.is_finite() && *x >= 0.0)
+                    .map(|x| x as u64),
+                _ => None,
+            })
+            .unwrap_or(0),
+        _ => 0,
+    }
+}
+
+/// The grid's dimensions as declared, `(key, number of values)`: one per `[axes]` entry
+/// and one per `[[zip]]` group (its longest list), in file order.
+fn declared_dims(axes: Option<&Val<'_>>, zip: Option<&Val<'_>>) -> Vec<(String, u64)> {
+    let mut out: Vec<(String, u64)> = Vec::new();
+    if let Some(t) = axes.and_then(|v| v.get_ref().as_table()) {
+        for (k, v) in t {
+            out.push((format!("axes.{}", k.get_ref()), declared_len(v)));
+        }
+    }
+    if let Some(groups) = zip.and_then(|v| v.get_ref().as_array()) {
+        for (gi, g) in groups.iter().enumerate() {
+            if let Some(t) = g.get_ref().as_table() {
+                let n = t.iter().map(|(_, v)| declared_len(v)).max().unwrap_or(0);
+                out.push((format!("zip[{gi}]"), n));
+            }
+        }
+    }
+    out
+}
+
 pub(crate) fn hex(bytes: &[u8]) -> String {
     use std::fmt::Write;
     bytes.iter().fold(String::new(), |mut s, b| {
@@ -374,6 +418,26 @@ impl Parser<'_> {
                 }
             }
         }
+        // Sized before any value is built: a huge grid is refused at once.
+        let declared = declared_dims(root.get("axes"), root.get("zip"));
+        let total = declared
+            .iter()
+            .fold(1u128, |p, (_, n)| p.saturating_mul(u128::from(*n)));
+        if total > u128::from(MAX_POINTS) {
+            let sizes: Vec<String> = declared.iter().map(|(k, n)| format!("{k}: {n}")).collect();
+            let largest = declared.iter().max_by_key(|(_, n)| *n).map_or("", |d| &d.0);
+            self.err(
+                root_span.start..root_span.start,
+                "axes",
+                format!(
+                    "the grid has {total} points ({}), more than the limit of {MAX_POINTS} \
+                     points per spec; shards do not lift it (every shard belongs to the same \
+                     grid): split the sweep into several specs, e.g. over sub-ranges of {largest}",
+                    sizes.join(" × ")
+                ),
+            );
+            return None;
+        }
         let mut dims: Vec<BTreeMap<String, Vec<Value>>> = Vec::new();
         if let Some(v) = root.get("axes") {
             for (k, v) in self.table_entries(v, "axes") {
@@ -410,16 +474,6 @@ impl Parser<'_> {
             dims,
             locations: std::mem::take(&mut self.locations),
         };
-        if spec.n_points() > MAX_POINTS {
-            self.err(
-                root_span.start..root_span.start,
-                "axes",
-                format!(
-                    "the grid has {} points, more than the limit {MAX_POINTS}",
-                    spec.n_points()
-                ),
-            );
-        }
         self.check_filter_hits(&spec);
         Some(spec)
     }

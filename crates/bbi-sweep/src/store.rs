@@ -48,6 +48,9 @@ pub struct PointOutcome {
     pub kernels: Vec<KernelProfileRow>,
     /// MC result.
     pub mc: Option<McResult>,
+    /// Condition number of the design matrix when the MC stage failed on it as singular
+    /// (written to `condition_number`, which the MC result fills otherwise).
+    pub singular_condition_number: Option<f64>,
 }
 
 /// Who wrote a dataset: stored in every table's key–value metadata.
@@ -55,7 +58,7 @@ pub struct PointOutcome {
 pub struct Provenance {
     /// Version of the bbi binary.
     pub version: String,
-    /// Git commit of the sources, when known.
+    /// Git commit the binary was built from (`-dirty` with uncommitted changes), when known.
     pub git_sha: Option<String>,
 }
 
@@ -133,9 +136,11 @@ fn points_batch(outcomes: &[PointOutcome]) -> RecordBatch {
         outcomes.iter().map(|o| o.mc_run).collect::<Vec<_>>(),
     )));
     for name in MC_COLUMNS {
-        let vals = outcomes
-            .iter()
-            .map(|o| o.mc.as_ref().map(|m| mc_scalar(name, &m.summary)));
+        let vals = outcomes.iter().map(|o| match &o.mc {
+            Some(m) => Some(mc_scalar(name, &m.summary)),
+            None if name == col::CONDITION_NUMBER => o.singular_condition_number,
+            None => None,
+        });
         cols.push(if crate::schema::mc_column_type(name) == DataType::Int64 {
             Arc::new(vals.map(|v| v.map(|x| x as i64)).collect::<Int64Array>())
         } else {

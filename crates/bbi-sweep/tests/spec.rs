@@ -296,7 +296,24 @@ fn oversized_grid_is_refused() {
                 t_cmb_k = { linspace = [2, 3, 101] }\n";
     let e = err(text);
     assert!(
-        e.contains("the grid has 104060401 points, more than the limit 100000000"),
+        e.contains(
+            "the grid has 104060401 points (axes.bandwidth: 101 × axes.fwhm_deg: 101 × \
+             axes.nu0_ghz: 101 × axes.t_cmb_k: 101), more than the limit of 100000000 points"
+        ),
         "{e}"
     );
+    // Sized from the declared counts, before any value is built: two axes of 10^7 values
+    // (10^14 points) and a zip group are refused at once instead of being enumerated.
+    let text = "name = \"huge\"\nell = [100]\n[axes]\nbandwidth = { linspace = [0.05, 0.3, 1e7] }\n\
+                fwhm_deg = { linspace = [5, 20, 10000000] }\n\
+                [[zip]]\nn_phases = [12, 15]\nn_samples_factor = [4, 6]\n";
+    let e = err(text);
+    assert!(
+        e.contains(
+            "the grid has 200000000000000 points (axes.bandwidth: 10000000 × \
+             axes.fwhm_deg: 10000000 × zip[0]: 2)"
+        ),
+        "{e}"
+    );
+    assert!(e.contains("split the sweep into several specs"), "{e}");
 }

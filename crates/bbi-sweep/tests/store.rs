@@ -264,7 +264,7 @@ fn shards_merge_to_the_single_run() {
         shards[2].clone(),
     ];
     let msg = merge(&dup, &tmp("m3")).unwrap_err().to_string();
-    assert!(msg.contains("appear twice"), "{msg}");
+    assert!(msg.contains("shard 0/3 is given twice"), "{msg}");
     // Another spec: refused.
     let mut other = spec.clone();
     other.seed = 99;
@@ -315,6 +315,40 @@ n_phases = [2, 6]
     );
     let report = bbi_sweep::failure_report(&s.failures, 10);
     assert!(report.starts_with("1 point(s) failed:"), "{report}");
+    // The failed point's condition number is in its column, as in the error text.
+    let from_text: f64 = s.failures[0]
+        .1
+        .split("condition number ")
+        .nth(1)
+        .and_then(|t| t.split(')').next())
+        .and_then(|t| t.parse().ok())
+        .unwrap_or_else(|| panic!("{:?}", s.failures));
+    let file = std::fs::File::open(out.join("points.parquet")).unwrap();
+    let reader = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(file)
+        .unwrap()
+        .build()
+        .unwrap();
+    let mut cond: Vec<(u64, Option<f64>)> = Vec::new();
+    for b in reader {
+        let b = b.unwrap();
+        let ids = b.column_by_name(col::POINT_ID).unwrap();
+        let ids = ids
+            .as_any()
+            .downcast_ref::<arrow_array::UInt64Array>()
+            .unwrap();
+        let c = b.column_by_name(col::CONDITION_NUMBER).unwrap();
+        let c = c
+            .as_any()
+            .downcast_ref::<arrow_array::Float64Array>()
+            .unwrap();
+        cond.extend(ids.values().iter().copied().zip(c.iter()));
+    }
+    assert_eq!(cond.len(), 2);
+    assert_eq!(cond[0], (0, Some(from_text)));
+    assert!(
+        cond[1].1.is_some_and(|c| c.is_finite() && c >= 1.0),
+        "{cond:?}"
+    );
 }
 
 #[test]
@@ -459,13 +493,18 @@ fn docs_schema_md_lists_the_sweep_json_keys() {
     assert_eq!(documented, written);
 }
 
-#[test]
-fn an_empty_shard_writes_empty_tables_and_merges() {
-    let spec = Spec::parse(
+/// Two analytic points: quick to run in many folders.
+fn two_points() -> Spec {
+    Spec::parse(
         "name = \"two\"\nstages = [\"analytic\"]\nell = [100, 200]\n[axes]\nbandwidth = [0.1, 0.25]\n",
         "two.toml",
     )
-    .unwrap();
+    .unwrap()
+}
+
+#[test]
+fn an_empty_shard_writes_empty_tables_and_merges() {
+    let spec = two_points();
     let single = tmp("two-single");
     run_with(1, &spec, &opts(&single, false, None)).unwrap();
     // Shard 2 of 3 holds no point (ids 0 and 1 go to shards 0 and 1).
@@ -508,4 +547,74 @@ fn an_empty_shard_writes_empty_tables_and_merges() {
     let merged = tmp("two-merged");
     assert_eq!(merge(&shards, &merged).unwrap().n_points, 2);
     assert_same(&single, &merged);
+}
+
+#[test]
+fn nothing_is_overwritten_silently() {
+    let spec = two_points();
+    let shard = |i, n, name: &str| {
+        let d = tmp(name);
+        run_with(
+            1,
+            &spec,
+            &opts(&d, false, Some(Shard { index: i, count: n })),
+        )
+        .unwrap();
+        d
+    };
+    let (a, b) = (shard(0, 2, "ow-a"), shard(1, 2, "ow-b"));
+    let before = bytes(&a, Table::Points);
+    // --out is one of the inputs (also under another spelling of its path).
+    let other_spelling = a.join("..").join(a.file_name().unwrap());
+    for out in [&a, &other_spelling] {
+        let err = merge(&[a.clone(), b.clone()], out).unwrap_err();
+        assert!(err.is_bad_input(), "{err}");
+        assert!(err.to_string().contains("is the input folder"), "{err}");
+    }
+    assert_eq!(bytes(&a, Table::Points), before, "shard A is untouched");
+    // Shards of different splits: the split is named, not the overlap.
+    let c = shard(1, 3, "ow-c");
+    let msg = merge(&[a.clone(), c], &tmp("ow-m1"))
+        .unwrap_err()
+        .to_string();
+    assert!(
+        msg.contains("different splits") && msg.contains("shard 0/2") && msg.contains("shard 1/3"),
+        "{msg}"
+    );
+    // A stale `.parts/` in the merge's output (an interrupted single run of the same
+    // sweep) is removed: the merged folder is complete.
+    let out = tmp("ow-m2");
+    let stopped = AtomicBool::new(true);
+    let mut o = opts(&out, false, None);
+    o.cancel = Some(&stopped);
+    assert!(run_with(1, &spec, &o).unwrap().interrupted);
+    std::fs::create_dir_all(out.join(".parts/part-000000000000")).unwrap();
+    merge(&[a.clone(), b.clone()], &out).unwrap();
+    assert!(!out.join(".parts").exists());
+    let single = tmp("ow-single");
+    run_with(1, &spec, &opts(&single, false, None)).unwrap();
+    assert_same(&single, &out);
+    // `bbi sweep` into a folder of foreign files (no sweep.json) is refused, naming them.
+    let foreign = tmp("ow-foreign");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("ell.parquet"), b"not ours").unwrap();
+    for resume in [false, true] {
+        let err = run_with(1, &spec, &opts(&foreign, resume, None)).unwrap_err();
+        assert!(err.is_bad_input(), "{err}");
+        let msg = err.to_string();
+        assert!(
+            msg.contains("holds no sweep.json (it holds ell.parquet)")
+                && msg.contains("another --out"),
+            "{msg}"
+        );
+    }
+    assert_eq!(
+        std::fs::read(foreign.join("ell.parquet")).unwrap(),
+        b"not ours"
+    );
+    assert!(!foreign.join("sweep.json").exists());
+    // An empty folder is fine.
+    let empty = tmp("ow-empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    run_with(1, &spec, &opts(&empty, false, None)).unwrap();
 }

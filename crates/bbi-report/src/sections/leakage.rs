@@ -117,6 +117,10 @@ pub(crate) fn requirement_table(rows: &[LeakRow], threshold: f64) -> Table {
 /// extended": the design matrix each curve's points used (`reconstruction` of
 /// `mc_spectra.parquet`, which resolves `auto`); empty without spectra.
 fn matrices_text(b: &Builder) -> Result<String> {
+    if b.axes().any(|p| p.name == c::RECONSTRUCTION) {
+        // Swept: the curves are already one per design matrix.
+        return Ok(String::new());
+    }
     let keys = [c::PHASE_LAW, c::N_SUBBANDS];
     let Some(lf) = b.joined(TableKind::McSpectra, &FREE, &keys)? else {
         return Ok(String::new());

@@ -336,3 +336,31 @@ fn clip_to_bands(plot: &mut Plot, sigma: &[(f64, f64)]) -> String {
         sig(largest, 3)
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bias_is_blamed_on_intensity_only_where_leakage_is_large() {
+        let flagged = [
+            Flagged {
+                text: "point 1 (monochromatic: EE, BB".into(),
+                leakage: 0.03,
+                polarization: true,
+            },
+            Flagged {
+                text: "point 2 (extended: BB".into(),
+                leakage: 3e-7,
+                polarization: true,
+            },
+        ];
+        let text = bias_text(&flagged, 1e-3);
+        let (leaky, clean) = text.split_once("Where the leakage is below it").unwrap();
+        assert!(leaky.contains("intensity contaminates the polarization: point 1 (monochromatic: EE, BB; leakage 0.03)."));
+        assert!(!leaky.contains("point 2"));
+        assert!(clean.contains("negligible I → P leakage"));
+        assert!(clean.contains("point 2 (extended: BB; leakage 3.0e-7)"));
+        assert!(bias_text(&[], 1e-3).starts_with("No run has an ℓ bin"));
+    }
+}

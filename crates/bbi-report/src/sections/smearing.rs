@@ -183,6 +183,32 @@ pub(crate) fn edge_text(best: &[Optimum]) -> String {
             .filter(|o| o.at_edge && o.row.bandwidth == edge)
             .count()
     };
+    let mut all_beams: Vec<f64> = best.iter().map(|o| o.row.fwhm).collect();
+    all_beams.sort_by(f64::total_cmp);
+    all_beams.dedup();
+    // "the 7–12° beams" when the beams at the edge are a run of the swept ones.
+    let beams = |edge: f64| {
+        let mut at_edge: Vec<f64> = best
+            .iter()
+            .filter(|o| o.at_edge && o.row.bandwidth == edge)
+            .map(|o| o.row.fwhm)
+            .collect();
+        at_edge.sort_by(f64::total_cmp);
+        at_edge.dedup();
+        let first = all_beams.iter().position(|f| *f == at_edge[0]).unwrap_or(0);
+        let run = all_beams.get(first..first + at_edge.len()) == Some(&at_edge[..]);
+        match at_edge.as_slice() {
+            [one] => format!("the {}° beam", sig(*one, 3)),
+            [lo, .., hi] if run => format!("the {}–{}° beams", sig(*lo, 3), sig(*hi, 3)),
+            many => format!(
+                "the {}° beams",
+                many.iter()
+                    .map(|f| sig(*f, 3))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        }
+    };
     let describe = |n: usize, edge: f64, side: &str, beyond: &str| {
         let of = if n == best.len() {
             if n == 1 {
@@ -194,8 +220,9 @@ pub(crate) fn edge_text(best: &[Optimum]) -> String {
             format!("{n} of the {} optima", best.len())
         };
         format!(
-            "{of} {} at the {side} edge of the swept bandwidths ({}): the true optimum may be \
-             {beyond}, outside the swept range.",
+            "{of} ({}) {} at the {side} edge of the swept bandwidths ({}): the true optimum \
+             may be {beyond}, outside the swept range.",
+            beams(edge),
             if n == 1 { "sits" } else { "sit" },
             pct(edge)
         )
@@ -729,4 +756,49 @@ pub(crate) fn subbands(b: &mut Builder) -> Result<Section> {
         }
     );
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn row(fwhm: f64, bandwidth: f64, k_sp: f64) -> NoiseRow {
+        NoiseRow {
+            fwhm,
+            bandpass: "gaussian".to_string(),
+            bandwidth,
+            k_sp,
+        }
+    }
+
+    #[test]
+    fn edge_text_names_the_beams_at_each_edge() {
+        // Noise (0.20/b)·K_sp: the 7° and 8° beams fall monotonically (optimum at 40%),
+        // the 9° beam has an interior optimum at 30%, the 10° beam is lowest at 20%.
+        let rows = vec![
+            row(7.0, 0.2, 1.0),
+            row(7.0, 0.3, 1.1),
+            row(7.0, 0.4, 1.2),
+            row(8.0, 0.2, 1.0),
+            row(8.0, 0.3, 1.2),
+            row(8.0, 0.4, 1.4),
+            row(9.0, 0.2, 1.0),
+            row(9.0, 0.3, 1.4),
+            row(9.0, 0.4, 2.0),
+            row(10.0, 0.2, 1.0),
+            row(10.0, 0.3, 2.0),
+            row(10.0, 0.4, 3.0),
+        ];
+        let best = optima(&rows);
+        let bws: Vec<f64> = best.iter().map(|o| o.row.bandwidth).collect();
+        assert_eq!(bws, [0.4, 0.4, 0.3, 0.2]);
+        assert_eq!(
+            edge_text(&best),
+            "2 of the 4 optima (the 7–8° beams) sit at the upper edge of the swept bandwidths \
+             (40%): the true optimum may be wider, outside the swept range. 1 of the 4 optima \
+             (the 10° beam) sits at the lower edge of the swept bandwidths (20%): the true \
+             optimum may be narrower, outside the swept range."
+        );
+        assert_eq!(edge_text(&best[2..3]), "");
+    }
 }
