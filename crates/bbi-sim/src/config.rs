@@ -473,8 +473,8 @@ mod tests {
     #[test]
     fn default_reconstruction_follows_the_phase_law_and_sub_bands() {
         let with = |n_subbands, phase_law| McConfig {
-            n_subbands,
             phase_law,
+            n_subbands,
             ..McConfig::default()
         };
         let kind = |n, law| with(n, law).reconstruction_kind();

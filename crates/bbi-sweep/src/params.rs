@@ -416,7 +416,7 @@ pub static PARAMS: &[ParamDef] = &[
         name: "n_freq",
         kind: Kind::Int,
         default: DefaultValue::I(32),
-        allowed: Allowed::Int { lo: 1, hi: 4096 },
+        allowed: Allowed::Int { lo: 4, hi: 4096 },
         unit: "",
         stage: Stage::Mc,
         doc: "frequency nodes of the MC band integral",
