@@ -218,20 +218,27 @@ fn resume_refuses_a_changed_spec() {
     assert!(err.to_string().contains("shard"), "{err}");
 }
 
+/// Runs every shard `i/count` of `spec` on one thread into `tmp("<name><i>")`; returns the
+/// folders and the number of points each shard ran (all of its points: fresh folders).
+fn run_shards(spec: &Spec, name: &str, count: u64) -> (Vec<PathBuf>, Vec<u64>) {
+    (0..count)
+        .map(|index| {
+            let d = tmp(&format!("{name}{index}"));
+            let shard = Some(Shard { index, count });
+            let r = run_with(1, spec, &opts(&d, false, shard)).unwrap();
+            assert_eq!(r.n_run, r.n_points);
+            (d, r.n_points)
+        })
+        .unzip()
+}
+
 #[test]
 fn shards_merge_to_the_single_run() {
     let spec = smoke();
     let single = tmp("single");
     run_with(2, &spec, &opts(&single, false, None)).unwrap();
-    let shards: Vec<PathBuf> = (0..3)
-        .map(|i| {
-            let d = tmp(&format!("shard{i}"));
-            let s = Shard { index: i, count: 3 };
-            let r = run_with(1, &spec, &opts(&d, false, Some(s))).unwrap();
-            assert_eq!(r.n_points, if i < 2 { 11 } else { 10 });
-            d
-        })
-        .collect();
+    let (shards, points) = run_shards(&spec, "shard", 3);
+    assert_eq!(points, [11, 11, 10]);
     let merged = tmp("merged");
     let m = merge(&shards, &merged).unwrap();
     assert_eq!(m.n_points, 32);
@@ -508,15 +515,8 @@ fn an_empty_shard_writes_empty_tables_and_merges() {
     let single = tmp("two-single");
     run_with(1, &spec, &opts(&single, false, None)).unwrap();
     // Shard 2 of 3 holds no point (ids 0 and 1 go to shards 0 and 1).
-    let shards: Vec<PathBuf> = (0..3)
-        .map(|i| {
-            let d = tmp(&format!("two-shard{i}"));
-            let s = Some(Shard { index: i, count: 3 });
-            let r = run_with(1, &spec, &opts(&d, false, s)).unwrap();
-            assert_eq!((r.n_points, r.n_run), (u64::from(i < 2), u64::from(i < 2)));
-            d
-        })
-        .collect();
+    let (shards, points) = run_shards(&spec, "two-shard", 3);
+    assert_eq!(points, [1, 1, 0]);
     let empty = &shards[2];
     for t in Table::ALL {
         let file = std::fs::File::open(empty.join(t.file_name())).unwrap();
