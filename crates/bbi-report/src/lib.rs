@@ -20,7 +20,7 @@ mod sections;
 pub use context::{Code, Fact, Figure, ReportContext, Section, Settings, Table};
 pub use dataset::{Dataset, TableKind};
 pub use error::{ReportError, Result};
-pub use options::{Invocation, ReportOptions, iso8601, utc_now};
+pub use options::{Invocation, ReportOptions, utc_now};
 pub use plot::{Axis, Band, HLine, Plot, Rgb, Series, Stroke, palette, render_svg};
 pub use render::{Formats, Templates, write_report};
 pub use sections::{Svg, build};

@@ -61,24 +61,12 @@ pub fn utc_now() -> String {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());
-    iso8601(secs)
+    bbi_sweep::rfc3339_utc(secs)
 }
-
-/// ISO 8601 UTC timestamp of a Unix time: the sweep's formatter, so report and
-/// sweep.json dates read alike.
-pub use bbi_sweep::rfc3339_utc as iso8601;
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn iso_dates() {
-        assert_eq!(iso8601(0), "1970-01-01T00:00:00Z");
-        // 2000-02-29 12:34:56 UTC (leap day), from `date -u -d ... +%s`.
-        assert_eq!(iso8601(951_827_696), "2000-02-29T12:34:56Z");
-        assert_eq!(iso8601(1_797_120_000), "2026-12-13T00:00:00Z");
-    }
 
     #[test]
     fn rejects_bad_thresholds() {

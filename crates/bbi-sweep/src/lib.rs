@@ -26,7 +26,8 @@ pub use params::{
 pub use point::{instrument, mc_config};
 pub use runner::{
     Estimate, Invocation, MANIFEST, Manifest, Observer, RunOptions, RunRecord, RunSummary,
-    describe, estimate, failure_report, rfc3339_utc, run_sweep, shell_join, validate_points,
+    describe, estimate, failure_report, rfc3339_utc, run_sweep, shell_join, shell_quote,
+    validate_points,
 };
 pub use spec::{Filter, KernelSpec, Location, Spec};
 pub use store::{PointOutcome, Provenance, table_fingerprint};

@@ -92,24 +92,27 @@ impl Invocation {
     }
 }
 
+/// Quotes `s` for a POSIX shell: unchanged when it only holds safe characters, else in
+/// single quotes (a `'` inside becomes `'\''`).
+pub fn shell_quote(s: &str) -> String {
+    let plain = !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c));
+    if plain {
+        s.to_owned()
+    } else {
+        format!("'{}'", s.replace('\'', r"'\''"))
+    }
+}
+
 /// Joins arguments into one line that a POSIX shell splits back into the same arguments.
 pub fn shell_join<I>(args: I) -> String
 where
     I: IntoIterator,
     I::Item: AsRef<str>,
 {
-    let quote = |a: &str| {
-        let plain = !a.is_empty()
-            && a.chars()
-                .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c));
-        if plain {
-            a.to_owned()
-        } else {
-            format!("'{}'", a.replace('\'', r"'\''"))
-        }
-    };
     args.into_iter()
-        .map(|a| quote(a.as_ref()))
+        .map(|a| shell_quote(a.as_ref()))
         .collect::<Vec<_>>()
         .join(" ")
 }

@@ -7,6 +7,8 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use bbi_sweep::shell_quote;
+
 /// Everything the scripts depend on; all paths absolute.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Plan {
@@ -108,21 +110,8 @@ fn range_text(start: u32, end: u32) -> String {
     }
 }
 
-/// Quotes `s` for a POSIX shell: unchanged when it only holds safe characters, else in
-/// single quotes (a `'` inside becomes `'\''`).
-pub fn sh_quote(s: &str) -> String {
-    let safe = !s.is_empty()
-        && s.chars()
-            .all(|c| c.is_ascii_alphanumeric() || "_./:=@%+,-".contains(c));
-    if safe {
-        s.to_owned()
-    } else {
-        format!("'{}'", s.replace('\'', r"'\''"))
-    }
-}
-
 fn quoted(path: &Path) -> String {
-    sh_quote(&path.to_string_lossy())
+    shell_quote(&path.to_string_lossy())
 }
 
 /// `#SBATCH` lines shared by both scripts.
@@ -297,11 +286,11 @@ mod tests {
 
     #[test]
     fn quoting_is_minimal_and_safe() {
-        assert_eq!(sh_quote("/usr/bin/bbi"), "/usr/bin/bbi");
-        assert_eq!(sh_quote("a b"), "'a b'");
-        assert_eq!(sh_quote("it's"), r"'it'\''s'");
-        assert_eq!(sh_quote("$HOME"), "'$HOME'");
-        assert_eq!(sh_quote(""), "''");
+        assert_eq!(shell_quote("/usr/bin/bbi"), "/usr/bin/bbi");
+        assert_eq!(shell_quote("a b"), "'a b'");
+        assert_eq!(shell_quote("it's"), r"'it'\''s'");
+        assert_eq!(shell_quote("$HOME"), "'$HOME'");
+        assert_eq!(shell_quote(""), "''");
     }
 
     #[test]

@@ -9,7 +9,7 @@ use crate::context::{Code, Fact, Section, Table};
 use crate::dataset::{TableKind, num};
 use crate::error::Result;
 use crate::format::sig;
-use crate::options::iso8601;
+use bbi_sweep::rfc3339_utc;
 
 /// Longest metadata value shown in the table (the spec has its own block).
 const MAX_VALUE_CHARS: usize = 160;
@@ -55,7 +55,7 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
     s.facts.push(Fact::new(
         "Tables written",
         b.ds.written_at
-            .map_or_else(|| "unknown".to_string(), iso8601),
+            .map_or_else(|| "unknown".to_string(), rfc3339_utc),
     ));
     let runs = recorded_runs(b, &mut s);
     let has_runs = runs.is_some();
