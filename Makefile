@@ -3,7 +3,7 @@ CARGO ?= cargo
 SPEC ?= sweeps/default.toml
 BBI_RELEASE = $(or $(CARGO_TARGET_DIR),target)/release/bbi
 
-.PHONY: sweep test bench lint fmt clean build
+.PHONY: sweep test bench lint fmt clean build doc
 
 SWEEP_NAME = $(shell sed -n 's/^name *= *"\(.*\)".*/\1/p' $(SPEC) | head -n 1)
 
@@ -17,9 +17,14 @@ sweep: build
 build:
 	$(CARGO) build --release --bin bbi
 
-## Every test of the workspace (unit, end to end, Python readers, Chromium, Slurm when present).
+## Every test of the workspace (unit, end to end, Python readers, Chromium, Slurm when
+## present), in the release profile: the dependencies `make sweep` built are reused.
 test:
-	$(CARGO) test --workspace --no-fail-fast
+	$(CARGO) test --release --workspace --no-fail-fast
+
+## API documentation of every crate, warnings as errors.
+doc:
+	RUSTDOCFLAGS="-D warnings" $(CARGO) doc --release --workspace --no-deps
 
 ## Criterion benchmarks (physics kernels, Monte-Carlo stages, analytic sweep throughput).
 bench:
@@ -28,7 +33,7 @@ bench:
 ## Formatting check and clippy with warnings as errors.
 lint:
 	$(CARGO) fmt --all -- --check
-	$(CARGO) clippy --workspace --all-targets -- -D warnings
+	$(CARGO) clippy --release --workspace --all-targets -- -D warnings
 
 fmt:
 	$(CARGO) fmt --all

@@ -1,10 +1,8 @@
 //! `bbi`: design studies of broadband bolometric interferometers.
 //!
-//! Each subcommand lives in its own module under `cli/`; this file only dispatches and
+//! The subcommands are library code (`bbi::Cli`); this file only parses, dispatches and
 //! maps errors to exit codes (2: bad input, 1: failure, 3: a sweep with failed points,
 //! 130: a sweep interrupted by Ctrl-C or SIGTERM, its completed points kept).
-
-mod cli;
 
 use std::io::Write as _;
 use std::process::ExitCode;
@@ -12,7 +10,7 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
-    let cli = match cli::Cli::try_parse() {
+    let cli = match bbi::Cli::try_parse() {
         Ok(cli) => cli,
         Err(err)
             if err.use_stderr()
@@ -35,7 +33,7 @@ fn main() -> ExitCode {
     match cli.run() {
         Ok(code) => code,
         Err(err) => {
-            let code = if err.downcast_ref::<cli::UsageError>().is_some() {
+            let code = if err.downcast_ref::<bbi::UsageError>().is_some() {
                 2
             } else {
                 1

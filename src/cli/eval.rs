@@ -9,7 +9,9 @@ use bbi_physics::{
     ell_records, kappa2,
 };
 
+use super::args::{BeamScaling, Format};
 use super::usage;
+use bbi_results::schema::ELL_COLUMNS;
 
 /// Shown by `bbi eval --help`: what the numbers mean.
 const CONVENTIONS: &str = "\
@@ -97,36 +99,20 @@ pub struct Args {
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
-enum Format {
-    Table,
-    Json,
-    Csv,
-}
-
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
 enum ConventionArg {
     Paper,
     Qubic,
     Litebird,
 }
 
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-enum BeamScaling {
-    Diffraction,
-    None,
+/// Record fields in output order (also the CSV header): `ell`, `n_subbands`, then the
+/// analytic columns of ell.parquet.
+fn fields() -> Vec<&'static str> {
+    let [ell, rest @ ..] = ELL_COLUMNS;
+    let mut fields = vec![ell, "n_subbands"];
+    fields.extend(rest);
+    fields
 }
-
-/// Record fields in output order (also the CSV header and the ell.parquet columns).
-const FIELDS: [&str; 8] = [
-    "ell",
-    "n_subbands",
-    "kappa1",
-    "omega_s_sr",
-    "k_sp",
-    "k_sp_subband",
-    "subband_inefficiency",
-    "ell_centroid_shift",
-];
 
 /// Parses `--ell` items: numbers or inclusive START:STOP:STEP ranges.
 fn parse_ells(items: &[String]) -> anyhow::Result<Vec<f64>> {
@@ -216,11 +202,8 @@ pub(super) fn bandpass_arg(
 
 /// Builds the instrument from the arguments; every rejection names its argument.
 fn instrument(args: &Args) -> anyhow::Result<Instrument> {
-    let beam = Beam::from_fwhm_deg(
-        args.fwhm_deg,
-        matches!(args.beam_scaling, BeamScaling::Diffraction),
-    )
-    .map_err(|e| usage("--fwhm-deg", e))?;
+    let beam = Beam::from_fwhm_deg(args.fwhm_deg, args.beam_scaling.scales())
+        .map_err(|e| usage("--fwhm-deg", e))?;
     if !(args.nu0_ghz.is_finite() && args.nu0_ghz > 0.0) {
         return Err(usage(
             "--nu0-ghz",
@@ -299,7 +282,7 @@ fn json(records: &[EllRecord]) -> anyhow::Result<String> {
 }
 
 fn csv(records: &[EllRecord]) -> String {
-    let mut out = FIELDS.join(",") + "\n";
+    let mut out = fields().join(",") + "\n";
     for r in records {
         out += &cells(r, None).join(",");
         out.push('\n');
@@ -342,11 +325,11 @@ fn table(
         instrument.t_cmb_k
     )?;
     let rows: Vec<[String; 8]> = records.iter().map(|r| cells(r, Some(6))).collect();
-    let widths: Vec<usize> = (0..FIELDS.len())
+    let widths: Vec<usize> = (0..fields().len())
         .map(|i| {
             rows.iter()
                 .map(|r| r[i].len())
-                .chain([FIELDS[i].len()])
+                .chain([fields()[i].len()])
                 .max()
                 .unwrap_or(0)
         })
@@ -360,7 +343,7 @@ fn table(
             .join("  ")
             + "\n"
     };
-    out += &line(&FIELDS);
+    out += &line(&fields());
     for row in &rows {
         out += &line(&row.iter().map(String::as_str).collect::<Vec<_>>());
     }

@@ -6,9 +6,14 @@ use std::process::ExitCode;
 
 use anyhow::Context as _;
 use bbi_physics::{Bandpass, BandwidthConvention, PhaseLaw};
-use bbi_sim::{McConfig, McResult, PhaseScheme, Reconstruction, SampleCount, SimError};
+use bbi_results::schema::McScalar;
+use bbi_results::{
+    BandShape, P, ParamSet, PhaseScheme, ReconstructionChoice, ShifterLaw, Value as Param,
+};
+use bbi_sim::{McConfig, McResult, Reconstruction, SampleCount, SimError};
 use serde_json::{Map, Value};
 
+use super::args::{BeamScaling, Format, choice};
 use super::eval::bandpass_arg;
 use super::usage;
 
@@ -97,15 +102,17 @@ pub struct Args {
     /// Number of virtual sub-bands n_vsb (≥ 1).
     #[arg(long, value_name = "N", default_value_t = McConfig::default().n_subbands)]
     n_subbands: usize,
-    /// Design matrix [default: monochromatic for one sub-band or the constant law (its
-    /// sub-band columns are identical), extended otherwise].
-    #[arg(long, value_enum)]
-    reconstruction: Option<ReconstructionArg>,
+    /// Design matrix: auto (monochromatic for one sub-band or the constant law, whose
+    /// sub-band columns are identical; extended otherwise), monochromatic, extended or
+    /// full.
+    #[arg(long, value_name = "MATRIX", value_parser = choice::<ReconstructionChoice>(),
+          default_value_t = ReconstructionChoice::Auto)]
+    reconstruction: ReconstructionChoice,
     /// Phase sequences: coherent (idealized per-class differences), affine (physical
     /// per-channel, needs N_φ ≥ 2n − 1) or random (per channel).
-    #[arg(long, value_enum,
-          default_value_t = SchemeArg::of(McConfig::default().phase_scheme))]
-    phase_scheme: SchemeArg,
+    #[arg(long, value_name = "SCHEME", value_parser = choice::<PhaseScheme>(),
+          default_value_t = McConfig::default().phase_scheme)]
+    phase_scheme: PhaseScheme,
     /// Number of discrete phase values N_φ (≥ 2).
     #[arg(long, value_name = "N", default_value_t = McConfig::default().n_phases)]
     n_phases: usize,
@@ -156,52 +163,6 @@ pub struct Args {
     spectra: bool,
 }
 
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-enum Format {
-    Table,
-    Json,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-enum BeamScaling {
-    None,
-    Diffraction,
-}
-
-impl BeamScaling {
-    fn of(frequency_scaling: bool) -> Self {
-        if frequency_scaling {
-            Self::Diffraction
-        } else {
-            Self::None
-        }
-    }
-}
-
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-enum ReconstructionArg {
-    Monochromatic,
-    Extended,
-    Full,
-}
-
-#[derive(Debug, Clone, Copy, clap::ValueEnum)]
-enum SchemeArg {
-    Coherent,
-    Affine,
-    Random,
-}
-
-impl SchemeArg {
-    fn of(scheme: PhaseScheme) -> Self {
-        match scheme {
-            PhaseScheme::Coherent => Self::Coherent,
-            PhaseScheme::Affine => Self::Affine,
-            PhaseScheme::Random => Self::Random,
-        }
-    }
-}
-
 fn bandpass_name(bandpass: &Bandpass) -> &'static str {
     match bandpass {
         Bandpass::Gaussian { .. } => "gaussian",
@@ -225,84 +186,108 @@ fn samples_text(count: SampleCount) -> String {
     }
 }
 
-fn scheme_name(scheme: PhaseScheme) -> &'static str {
-    match scheme {
-        PhaseScheme::Coherent => "coherent",
-        PhaseScheme::Affine => "affine",
-        PhaseScheme::Random => "random",
+/// The command-line flag of a registry parameter.
+fn flag(p: P) -> String {
+    match p {
+        P::BeamFrequencyScaling => "--beam-scaling".to_owned(),
+        P::Bandpass => "--bandpass".to_owned(),
+        p => format!("--{}", p.name().replace('_', "-")),
     }
 }
 
-/// The configuration from the arguments, starting from the paper's defaults.
-fn config(args: &Args) -> anyhow::Result<McConfig> {
-    let d = McConfig::default();
-    let nu0_ghz = args.nu0_ghz;
-    if !(nu0_ghz.is_finite() && nu0_ghz > 0.0) {
-        return Err(usage(
-            "--nu0-ghz",
-            format!("invalid nu0_ghz = {nu0_ghz}: must be finite and > 0"),
-        ));
+/// The registry parameters the flags set, checked against the registry's limits.
+fn params(args: &Args) -> anyhow::Result<ParamSet> {
+    let mut p = ParamSet::defaults();
+    let count = |n: usize| Param::Int(i64::try_from(n).unwrap_or(i64::MAX));
+    let mut values = vec![
+        (P::NHorns, count(args.n_horns)),
+        (P::HornSpacingLambda, Param::Float(args.horn_spacing_lambda)),
+        (P::FwhmDeg, Param::Float(args.fwhm_deg)),
+        (
+            P::BeamFrequencyScaling,
+            Param::Bool(args.beam_scaling.scales()),
+        ),
+        (P::Nu0Ghz, Param::Float(args.nu0_ghz)),
+        (P::NSubbands, count(args.n_subbands)),
+        (
+            P::Reconstruction,
+            Param::Str(args.reconstruction.name().to_owned()),
+        ),
+        (
+            P::PhaseScheme,
+            Param::Str(args.phase_scheme.name().to_owned()),
+        ),
+        (P::NPhases, count(args.n_phases)),
+        (P::PhaseRangeTurns, Param::Float(args.phase_range_turns)),
+        (P::NMaps, count(args.n_maps)),
+        (P::NFreq, count(args.n_freq)),
+        (P::UvStep, Param::Float(args.uv_step)),
+        (P::AutoTerms, Param::Bool(args.auto_terms)),
+    ];
+    if let Some(shape) = BandShape::ALL.iter().find(|s| s.name() == args.bandpass) {
+        values.push((P::Bandpass, Param::Str(shape.name().to_owned())));
+        if let Some(b) = args.bandwidth {
+            values.push((P::Bandwidth, Param::Float(b)));
+        }
     }
+    if let Some(law) = ShifterLaw::ALL.iter().find(|l| l.name() == args.phase_law) {
+        values.push((P::PhaseLaw, Param::Str(law.name().to_owned())));
+    }
+    if let Some(f) = args.n_samples_factor {
+        values.push((P::NSamplesFactor, Param::Float(f)));
+    }
+    if let Some(net) = args.net_uk_sqrt_s {
+        values.push((P::NetUkSqrtS, Param::Float(net)));
+    }
+    if let Some(t) = args.sample_time_s {
+        values.push((P::SampleTimeS, Param::Float(t)));
+    }
+    for (param, value) in values {
+        p.set(param, value).map_err(|e| usage(&flag(param), e))?;
+    }
+    Ok(p)
+}
+
+/// The configuration from the arguments: the registry parameters through the one
+/// mapping every sweep point uses, then what only the command line can give (table
+/// files, an absolute sample count, the seed, a CAMB file).
+fn config(args: &Args) -> anyhow::Result<McConfig> {
     if args.sample_time_s.is_some() && args.net_uk_sqrt_s.is_none() {
         return Err(usage(
             "--sample-time-s",
             "only applies with --net-uk-sqrt-s (photon noise); without it the run is noise-free",
         ));
     }
-    let analytic = matches!(args.bandpass.as_str(), "gaussian" | "tophat" | "top-hat");
-    let bandwidth = args.bandwidth.or(analytic.then(|| d.bandpass.bandwidth()));
-    let bandpass = bandpass_arg(
-        &args.bandpass,
-        bandwidth,
-        BandwidthConvention::Paper,
-        nu0_ghz,
-    )?;
-    let phase_law = match args.phase_law.as_str() {
-        "constant" => PhaseLaw::Constant,
-        "linear" => PhaseLaw::Linear,
-        path => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| usage("--phase-law", format!("cannot read {path}: {e}")))?;
-            PhaseLaw::from_table(&text, nu0_ghz)
-                .map_err(|e| usage("--phase-law", format!("{path}: {e}")))?
-        }
-    };
-    let n_samples = match (args.n_samples, args.n_samples_factor) {
-        (Some(n), _) => SampleCount::Absolute(n),
-        (None, Some(f)) => SampleCount::Factor(f),
-        (None, None) => d.n_samples,
-    };
-    Ok(McConfig {
-        n_horns: args.n_horns,
-        horn_spacing_lambda: args.horn_spacing_lambda,
-        fwhm_deg: args.fwhm_deg,
-        beam_frequency_scaling: args.beam_scaling == BeamScaling::Diffraction,
-        nu0_ghz,
-        bandpass,
-        phase_law,
-        phase_range_turns: args.phase_range_turns,
-        phase_scheme: match args.phase_scheme {
-            SchemeArg::Coherent => PhaseScheme::Coherent,
-            SchemeArg::Affine => PhaseScheme::Affine,
-            SchemeArg::Random => PhaseScheme::Random,
-        },
-        n_phases: args.n_phases,
-        n_subbands: args.n_subbands,
-        reconstruction: args.reconstruction.map(|r| match r {
-            ReconstructionArg::Monochromatic => Reconstruction::Monochromatic,
-            ReconstructionArg::Extended => Reconstruction::Extended,
-            ReconstructionArg::Full => Reconstruction::Full,
-        }),
-        n_samples,
-        n_freq: args.n_freq,
-        n_maps: args.n_maps,
-        net_uk_sqrt_s: args.net_uk_sqrt_s,
-        sample_time_s: args.sample_time_s.unwrap_or(d.sample_time_s),
-        seed: args.seed,
-        uv_step: args.uv_step,
-        auto_terms: args.auto_terms,
-        cl_file: args.cl_file.clone(),
-    })
+    if args.net_uk_sqrt_s == Some(0.0) {
+        return Err(usage(
+            "--net-uk-sqrt-s",
+            "must be > 0 (leave it out for a noise-free run)",
+        ));
+    }
+    let params = params(args)?;
+    let mut config =
+        McConfig::from_params(&params, args.seed).map_err(|e| usage("--bandwidth", e))?;
+    let nu0_ghz = config.nu0_ghz;
+    if BandShape::ALL.iter().all(|s| s.name() != args.bandpass) {
+        config.bandpass = bandpass_arg(
+            &args.bandpass,
+            args.bandwidth,
+            BandwidthConvention::Paper,
+            nu0_ghz,
+        )?;
+    }
+    if ShifterLaw::ALL.iter().all(|l| l.name() != args.phase_law) {
+        let path = &args.phase_law;
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| usage("--phase-law", format!("cannot read {path}: {e}")))?;
+        config.phase_law = PhaseLaw::from_table(&text, nu0_ghz)
+            .map_err(|e| usage("--phase-law", format!("{path}: {e}")))?;
+    }
+    if let Some(n) = args.n_samples {
+        config.n_samples = SampleCount::Absolute(n);
+    }
+    config.cl_file.clone_from(&args.cl_file);
+    Ok(config)
 }
 
 /// True when the design matrix has sub-band columns.
@@ -346,6 +331,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let text = match args.format {
         Format::Json => json(&config, echo, &result, args.spectra)?,
         Format::Table => table(&echo, &result, args.spectra),
+        Format::Csv => csv(&echo, &result),
     };
     std::io::Write::write_all(&mut std::io::stdout().lock(), text.as_bytes())
         .context("writing to stdout")?;
@@ -385,7 +371,7 @@ fn config_echo(config: &McConfig, args: &Args) -> Echo {
         ("bandpass", args.bandpass.clone().into()),
         ("phase_law", args.phase_law.clone().into()),
         ("phase_range_turns", config.phase_range_turns.into()),
-        ("phase_scheme", scheme_name(config.phase_scheme).into()),
+        ("phase_scheme", config.phase_scheme.name().into()),
         ("n_subbands", config.n_subbands.into()),
         ("reconstruction", reconstruction_name(config).into()),
         ("n_phases", config.n_phases.into()),
@@ -441,24 +427,10 @@ fn table(echo: &[(&'static str, Value)], result: &McResult, spectra: bool) -> St
         };
         let _ = writeln!(out, "# {name:<19} {value}");
     }
-    let lines = [
-        ("n_unknowns", s.n_unknowns.to_string()),
-        ("n_samples", s.n_samples.to_string()),
-        ("condition_number", format!("{:.4e}", s.condition_number)),
-        ("leakage", format!("{:.4e}", s.leakage)),
-        ("pol_power_bias", format!("{:.4}", s.pol_power_bias)),
-        ("vis_rel_err_i", format!("{:.4e}", s.vis_rel_err_i)),
-        ("vis_rel_err_pol", format!("{:.4e}", s.vis_rel_err_pol)),
-        ("rel_err_tt", format!("{:.4}", s.rel_err_tt)),
-        ("rel_err_ee", format!("{:.4}", s.rel_err_ee)),
-        ("rel_err_bb", format!("{:.4}", s.rel_err_bb)),
-        ("rel_err_expected", format!("{:.4}", s.rel_err_expected)),
-        ("sigma_vis_uk_sr", format!("{:.4e}", s.sigma_vis_uk_sr)),
-        ("elapsed_s", format!("{:.3}", s.elapsed_s)),
-    ];
-    for (name, value) in lines {
-        let _ = writeln!(out, "{name:<18} {value}");
+    for scalar in McScalar::ALL {
+        let _ = writeln!(out, "{:<18} {}", scalar.name(), scalar_text(s, scalar));
     }
+    let _ = writeln!(out, "{:<18} {:.3}", "elapsed_s", s.elapsed_s);
     if spectra {
         let _ = writeln!(
             out,
@@ -474,4 +446,32 @@ fn table(echo: &[(&'static str, Value)], result: &McResult, spectra: bool) -> St
         }
     }
     out
+}
+
+/// A summary scalar as text: counts as integers, measurements with 5 significant digits.
+fn scalar_text(s: &bbi_sim::McSummary, scalar: McScalar) -> String {
+    let value = s.scalar(scalar);
+    if scalar.is_count() {
+        format!("{value}")
+    } else {
+        format!("{value:.4e}")
+    }
+}
+
+/// One header line and one value line: the summary scalars and the echoed configuration (spectra are not part of the CSV form).
+fn csv(echo: &[(&'static str, Value)], result: &McResult) -> String {
+    let s = &result.summary;
+    let mut names: Vec<&str> = McScalar::ALL.iter().map(|m| m.name()).collect();
+    let mut values: Vec<String> = McScalar::ALL.iter().map(|m| scalar_text(s, *m)).collect();
+    names.push("elapsed_s");
+    values.push(format!("{:.3}", s.elapsed_s));
+    for (name, value) in echo {
+        names.push(name);
+        values.push(match value {
+            Value::String(text) => super::csv_field(text),
+            Value::Null => String::new(),
+            other => other.to_string(),
+        });
+    }
+    format!("{}\n{}\n", names.join(","), values.join(","))
 }

@@ -1,5 +1,6 @@
 //! Command-line interface: one module per subcommand.
 
+mod args;
 mod eval;
 mod mc;
 mod merge;
@@ -19,6 +20,15 @@ pub struct UsageError(pub String);
 /// Wraps any displayable error as a [`UsageError`] naming the argument.
 pub fn usage(argument: &str, err: impl std::fmt::Display) -> anyhow::Error {
     UsageError(format!("{argument}: {err}")).into()
+}
+
+/// A CSV field: quoted (with `"` doubled) when it holds a comma, a quote or a newline.
+pub fn csv_field(text: &str) -> String {
+    if text.contains([',', '"', '\n']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_owned()
+    }
 }
 
 /// Design studies of broadband bolometric interferometers (QUBIC concept).

@@ -10,6 +10,8 @@ use bbi_report::{
     write_report,
 };
 
+use bbi_results::ResultsDir;
+
 use super::UsageError;
 
 /// Render the HTML and markdown design-review report of a results folder.
@@ -81,18 +83,6 @@ fn command_line() -> String {
 }
 
 /// A sweep name as a single, portable folder name.
-fn folder_name(name: &str) -> String {
-    name.chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || "-_.".contains(c) {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect()
-}
-
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let formats = Formats::parse(&args.format).map_err(classify)?;
     let mut opts = ReportOptions::new(Invocation {
@@ -113,7 +103,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from("reports").join(folder_name(&ctx.sweep_name)));
+        .unwrap_or_else(|| ResultsDir::default_report_dir(&ctx.sweep_name));
     write_report(&ctx, &svgs, &templates, &out, formats, args.dump_context)
         .context("writing the report")?;
     let main = if formats.html {

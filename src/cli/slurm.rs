@@ -178,7 +178,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             if plan.indices.is_empty() {
                 format!(
                     "sbatch {}\n",
-                    bbi_sweep::shell_quote(&plan.merge_script_path().to_string_lossy())
+                    bbi_results::shell_quote(&plan.merge_script_path().to_string_lossy())
                 )
             } else {
                 script::submit_commands(&plan)

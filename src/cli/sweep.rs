@@ -7,9 +7,10 @@ use std::sync::OnceLock;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
+use bbi_results::{Provenance, ResultsDir, Shard, Spec};
 use bbi_sweep::{
-    Grid, Invocation, Observer, Provenance, RunOptions, Shard, Spec, SweepError, describe,
-    estimate, failure_report, run_sweep, validate_points,
+    Grid, Invocation, Observer, RunOptions, SweepError, describe, estimate, failure_report,
+    load_spec, run_sweep, validate_points,
 };
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -168,7 +169,7 @@ fn dry_run(spec: &Spec, shard: Option<Shard>, threads: usize) -> String {
 }
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    let spec = Spec::load(&args.spec).map_err(|e| UsageError(e.to_string()))?;
+    let spec = load_spec(&args.spec).map_err(|e| UsageError(e.to_string()))?;
     let pool = {
         let mut b = rayon::ThreadPoolBuilder::new();
         if let Some(n) = args.threads {
@@ -184,7 +185,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| PathBuf::from("results").join(&spec.name));
+        .unwrap_or_else(|| ResultsDir::for_sweep(&spec.name).root().to_path_buf());
     // First signal: finish the running points, keep them, stop. Second: leave now
     // (completed batches are already safe on disk).
     ctrlc::set_handler(|| {

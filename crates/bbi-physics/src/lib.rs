@@ -1,7 +1,7 @@
 //! Analytic layer of bbi: the closed-form and numerically integrated kernels of
 //! "Bandwidth in bolometric interferometry" (Charlassier et al., A&A 514, A37, 2010).
 //!
-//! Conventions (see `docs/conventions.md` and `shared/physics.md` section 0):
+//! Conventions (see `docs/conventions.md` and `docs/physics.md`, §Conventions):
 //! flat sky, directions in radians, baselines `u` in wavelengths at ν0, ℓ = 2π|u|;
 //! the bandwidth `b = Δν/ν0` with the paper's Δν = ∫J dν / J(0); `x = ν/ν0`.
 //! Every function is pure: no I/O, no printing. Tabulated bandpasses and phase laws

@@ -391,7 +391,8 @@ fn subband_penalty_exceeds_k_sp_only_inside_the_domain() {
             assert!(subband_inefficiency_gaussian(k1, n) < 1.0, "n={n}");
         }
     }
-    // physics.md: n = 2 is the worst case (4.107); a 30% band fails beyond ℓ ≈ 152.
+    // docs/physics.md, §Errata (E2): n = 2 is the worst case (4.107); a 30% band fails
+    // beyond ℓ ≈ 152.
     assert!((subband_domain_limit(2) - 4.107).abs() < 1e-3);
     let beam = beam15();
     let band = Bandpass::gaussian(0.3).unwrap();

@@ -1,18 +1,18 @@
 //! Column and metadata names of the results store: the sweep's own constants
-//! (`bbi_sweep::schema`, documented in `docs/schema.md`) plus what the report needs
+//! (`bbi_results::schema`, documented in `docs/schema.md`) plus what the report needs
 //! from the parameter registry (units, defaults).
 
-pub use bbi_sweep::schema::STATUS_OK;
-pub use bbi_sweep::schema::col::{
+pub use bbi_results::schema::STATUS_OK;
+pub use bbi_results::schema::col::{
     CL_IN, CL_REC, ELAPSED_S, ELL, ELL_CENTROID_SHIFT, ELL0, ERROR, K_SP, KAPPA1, KERNEL, LEAKAGE,
     POINT_ID, RECONSTRUCTION, REL_ERR, REL_ERR_EXPECTED, SPECTRUM, STATUS, SUBBAND_INEFFICIENCY,
     VALUE, W_OVER_U0,
 };
-pub use bbi_sweep::schema::meta::{
+pub use bbi_results::schema::meta::{
     GIT_SHA as META_GIT_SHA, SCHEMA_VERSION as META_SCHEMA_VERSION, SPEC as META_SPEC,
     SPEC_HASH as META_SPEC_HASH, VERSION as META_VERSION,
 };
-use bbi_sweep::{DefaultValue, PARAMS, param_index};
+use bbi_results::{DefaultValue, PARAMS, param_index};
 
 /// Parameter columns the report slices and plots by (registry names; a test checks them).
 pub const BANDWIDTH: &str = "bandwidth";
@@ -54,7 +54,7 @@ pub fn default_text(name: &str) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use bbi_sweep::P;
+    use bbi_results::P;
 
     #[test]
     fn parameter_names_are_the_registry_names() {

@@ -3,39 +3,14 @@
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
+use bbi_results::ResultsDir;
 use polars::prelude::*;
 
 use crate::columns as c;
 use crate::error::{ReportError, Result};
 
-/// Sub-folder of a sweep folder holding its shards' results folders (`bbi slurm`).
-pub const SHARDS: &str = "shards";
-
 /// One of the results-store tables.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TableKind {
-    /// `points.parquet`: one row per grid point.
-    Points,
-    /// `ell.parquet`: analytic quantities per (point, ℓ).
-    Ell,
-    /// `kernels.parquet`: kernel profiles.
-    Kernels,
-    /// `mc_spectra.parquet`: Monte-Carlo spectra.
-    McSpectra,
-}
-
-impl TableKind {
-    fn file_name(self) -> String {
-        use bbi_sweep::schema::Table;
-        match self {
-            Self::Points => Table::Points,
-            Self::Ell => Table::Ell,
-            Self::Kernels => Table::Kernels,
-            Self::McSpectra => Table::McSpectra,
-        }
-        .file_name()
-    }
-}
+pub use bbi_results::schema::Table as TableKind;
 
 /// The tables of one sweep, possibly spread over several shard folders.
 #[derive(Debug, Clone)]
@@ -264,10 +239,11 @@ fn mixed_listing(parts: &[PathBuf], part_hashes: &[String], hashes: &[String]) -
 /// `root` itself when it holds `points.parquet`, otherwise the folders of `root/shards/`
 /// that do (sorted). No other sub-folder is searched.
 fn find_parts(root: &Path) -> Result<Vec<PathBuf>> {
-    if root.join(TableKind::Points.file_name()).is_file() {
+    let dir = ResultsDir::new(root);
+    if dir.table(TableKind::Points).is_file() {
         return Ok(vec![root.to_path_buf()]);
     }
-    let shards = root.join(SHARDS);
+    let shards = dir.shards();
     if !shards.is_dir() {
         return Ok(Vec::new());
     }

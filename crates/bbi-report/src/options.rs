@@ -61,7 +61,7 @@ pub fn utc_now() -> String {
     let secs = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .map_or(0, |d| d.as_secs());
-    bbi_sweep::rfc3339_utc(secs)
+    bbi_results::rfc3339_utc(secs)
 }
 
 #[cfg(test)]

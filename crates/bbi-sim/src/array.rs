@@ -1,4 +1,5 @@
-//! Square horn array, baselines and their equivalence classes (physics.md §2).
+//! Square horn array, baselines and their equivalence classes (docs/physics.md,
+//! §Horn array and baseline classes).
 
 use std::f64::consts::PI;
 

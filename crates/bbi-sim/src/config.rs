@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use bbi_physics::{Bandpass, PhaseLaw, PhysicsError};
+use bbi_results::{P, ParamSet, PhaseScheme};
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
@@ -17,19 +18,6 @@ pub enum Reconstruction {
     Extended,
     /// Every Stokes parameter in n_vsb sub-bands: 8 n_vsb N_≠ unknowns.
     Full,
-}
-
-/// How phase sequences are drawn (physics.md §2, "coherent summation").
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum PhaseScheme {
-    /// Idealized per-class coherent differences (the paper's noise formulas assume it).
-    #[default]
-    Coherent,
-    /// Physical affine per-channel phases.
-    Affine,
-    /// Random per channel.
-    Random,
 }
 
 /// Number of bolometer samples N_d.
@@ -104,39 +92,16 @@ pub struct McConfig {
 const MIN_N_FREQ: usize = 4;
 
 fn default_uv_step() -> f64 {
-    0.25
+    ParamSet::defaults().f(P::UvStep)
 }
 
 impl Default for McConfig {
-    /// The paper's §5 instrument: 4×4 horns 8 λ0 apart (ℓ from 50 to 213; the paper gives
-    /// no spacing), 15° FWHM, 90 GHz, 20% Gaussian band, achromatic shifters with 15 phase
-    /// values in one turn (the paper uses 12 for its constant-law run, 15 for the extended
-    /// matrix; one default serves both),
-    /// the coherent scheme, N_d = 4× unknowns, 32 frequency nodes, 100 noise-free maps.
+    /// The registry defaults (the paper's §5 instrument: 4×4 horns 8 λ0 apart, ℓ from 50
+    /// to 213, 15° FWHM, 90 GHz, 20% Gaussian band, achromatic shifters with 15 phase
+    /// values in one turn, the coherent scheme, N_d = 4× unknowns, 32 frequency nodes,
+    /// 100 noise-free maps) with seed 1.
     fn default() -> Self {
-        Self {
-            n_horns: 16,
-            horn_spacing_lambda: 8.0,
-            fwhm_deg: 15.0,
-            beam_frequency_scaling: false,
-            nu0_ghz: 90.0,
-            bandpass: Bandpass::Gaussian { bandwidth: 0.2 },
-            phase_law: PhaseLaw::Constant,
-            phase_range_turns: 1.0,
-            phase_scheme: PhaseScheme::Coherent,
-            n_phases: 15,
-            n_subbands: 1,
-            reconstruction: None,
-            n_samples: SampleCount::Factor(4.0),
-            n_freq: 32,
-            n_maps: 100,
-            net_uk_sqrt_s: None,
-            sample_time_s: 1.0,
-            seed: 1,
-            uv_step: default_uv_step(),
-            auto_terms: false,
-            cl_file: None,
-        }
+        Self::from_params(&ParamSet::defaults(), 1).expect("the registry defaults are valid")
     }
 }
 
@@ -322,8 +287,8 @@ pub struct McSummary {
     pub rel_err_ee: f64,
     /// Mean |relative error| over ℓ bins, BB.
     pub rel_err_bb: f64,
-    /// Expected scatter 1/√N_maps of one class's estimate (the scale the issue's
-    /// acceptance uses). The per-bin rows of [`SpectrumRow`] are tighter,
+    /// Expected scatter 1/√N_maps of one class's estimate (the scale the acceptance
+    /// tests use). The per-bin rows of [`SpectrumRow`] are tighter,
     /// 1/√(N_maps · classes in bin), and `rel_err_*` average |error| over bins: compare
     /// `rel_err_*` with this value as an upper scale, not as a 1σ.
     pub rel_err_expected: f64,

@@ -1,5 +1,5 @@
 //! Virtual sub-bands, design matrices (monochromatic, extended, full) and their
-//! least-squares factorization (paper §2.2–§3.3, physics.md §2).
+//! least-squares factorization (paper §2.2–§3.3; docs/physics.md, §Design matrices).
 
 use bbi_physics::Bandpass;
 use nalgebra::DMatrix;

@@ -1,6 +1,6 @@
-//! Estimators (paper §5.2, physics.md §2): per-class MC spectra with the corrected weight
-//! W_β, ℓ-binned TT/EE/BB spectra and their relative errors, reconstruction errors,
-//! leakage on an unpolarized sky and the polarization power bias.
+//! Estimators (paper §5.2; docs/physics.md, §Estimator): per-class MC spectra with the
+//! corrected weight W_β, ℓ-binned TT/EE/BB spectra and their relative errors,
+//! reconstruction errors, leakage on an unpolarized sky and the polarization power bias.
 
 use num_complex::Complex64;
 

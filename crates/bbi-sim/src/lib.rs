@@ -1,4 +1,5 @@
-//! Monte-Carlo broadband bolometric interferometer (paper §2, §3, §5; physics.md §2):
+//! Monte-Carlo broadband bolometric interferometer (paper §2, §3, §5; docs/physics.md,
+//! §Monte-Carlo instrument):
 //! horn array → CMB skies drawn in the uv plane → visibilities over the band →
 //! phase sequences → bolometer samples → design matrix (monochromatic, extended, full) →
 //! least-squares reconstruction → C_ℓ estimates, leakage and reconstruction errors.
@@ -16,6 +17,7 @@ mod array;
 mod config;
 mod design;
 mod estimate;
+mod params;
 mod phases;
 mod pipeline;
 mod samples;
@@ -23,11 +25,12 @@ mod sky;
 mod spectrum;
 
 pub use array::{BaselineClass, HornArray};
+pub use bbi_results::PhaseScheme;
 pub use config::{
-    ClassRow, McConfig, McResult, McSummary, PhaseScheme, Reconstruction, SampleCount, SimError,
-    SpectrumRow,
+    ClassRow, McConfig, McResult, McSummary, Reconstruction, SampleCount, SimError, SpectrumRow,
 };
 pub use design::MAX_CONDITION_NUMBER;
+pub use params::{bandpass, instrument, kernel_model};
 pub use pipeline::{Pipeline, run};
 pub use samples::MapSamples;
 pub use sky::{Sky, Visibilities};

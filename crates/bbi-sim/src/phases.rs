@@ -1,4 +1,4 @@
-//! Phase-shifter sequences (physics.md §2, "coherent summation").
+//! Phase-shifter sequences (docs/physics.md, §Phase schemes).
 //!
 //! Phases are kept as integer steps m of the unwrapped nominal increment
 //! φ0 = 2π·range_turns/N_φ, so a channel's phase at ν0 is m·φ0 and at x = ν/ν0 it is
@@ -159,7 +159,8 @@ impl PhaseSequence {
 }
 
 /// Row entries γ(D) of one pair for the unknowns
-/// [ReV_I, ImV_I, ReV_Q, ImV_Q, ReV_U, ImV_U, ReV_V, ImV_V] (physics.md §2 [rec]):
+/// [ReV_I, ImV_I, ReV_Q, ImV_Q, ReV_U, ImV_U, ReV_V, ImV_V] (docs/physics.md,
+/// §Row entries):
 /// 2Re[Σ_p e^{iD_p} V_p] with V_∥∥ = (V_I+V_Q)/2, V_⊥⊥ = (V_I−V_Q)/2,
 /// V_∥⊥ = (V_U−iV_V)/2, V_⊥∥ = (V_U+iV_V)/2.
 pub fn gamma(d: [f64; 4]) -> [f64; 8] {

@@ -1,4 +1,5 @@
-//! Bolometer samples S_k = Σ_f w_f S_k^cross(x_f) (+ auto terms), physics.md §2.
+//! Bolometer samples S_k = Σ_f w_f S_k^cross(x_f) (+ auto terms); docs/physics.md,
+//! §Frequency grid and samples.
 //!
 //! The η̃ band integral is done once per map and per integer phase difference δ:
 //! Y_β(δ) = Σ_f w_f e^{iφ0 δ f(x_f)} V_β(x_f u_β). A sample is then a sum of Re Y over

@@ -2,7 +2,8 @@
 //!
 //! # Why uv space and not a map + FFT
 //! A visibility only sees the sky's Fourier modes within a few beam widths of x·u_β,
-//! V_S(x u_β) = ∫ S̃(w) Ã_x(x u_β − w) d²w (physics.md §0, paper eq. broadvispower).
+//! V_S(x u_β) = ∫ S̃(w) Ã_x(x u_β − w) d²w (docs/physics.md, §Conventions; paper eq.
+//! broadvispower).
 //! We therefore draw the modes S̃(w) only on the grid points w_j = δ·(i, k) inside those
 //! discs and replace the integral by the Riemann sum Σ_j S̃(w_j) Ã_x(x u_β − w_j) δ².
 //! Per cell, S̃ is complex Gaussian with ⟨|S̃|²⟩ = C_ℓ/δ², and the reality of the sky is
@@ -316,8 +317,8 @@ mod tests {
     use std::fmt::Write as _;
 
     fn beam() -> Beam {
-        // Ω of a 15° FWHM beam (physics.md §0), written out so this test does not depend
-        // on the physics crate's constructor.
+        // Ω of a 15° FWHM beam (docs/physics.md, §Conventions), written out so this test
+        // does not depend on the physics crate's constructor.
         Beam {
             omega_sr: 0.077661,
             frequency_scaling: false,
@@ -334,7 +335,8 @@ mod tests {
     }
 
     /// Band-integrated kernel on the MC grid against the physics crate: for a flat C_ℓ,
-    /// E|V|² = C ∫|β̃|² d²w = C Ω_s/2 = C Ω/(2κ1) (physics.md §1), κ1 from `bbi_physics`.
+    /// E|V|² = C ∫|β̃|² d²w = C Ω_s/2 = C Ω/(2κ1) (docs/physics.md, §Kernels), κ1 from
+    /// `bbi_physics`.
     #[test]
     fn smeared_visibility_power_matches_kappa1() {
         let spectrum = flat_spectrum();

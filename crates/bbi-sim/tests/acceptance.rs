@@ -1,5 +1,6 @@
-//! Acceptance tests of issue 3 (small map counts; the full-size runs are `#[ignore]`d and
-//! quoted in the crate's report). Paper configuration: 16 horns, 15°, 90 GHz, 20% band.
+//! Acceptance tests of docs/physics.md, §Paper reproduction (small map counts; the
+//! full-size runs are `#[ignore]`d and quoted in the crate's report). Paper
+//! configuration: 16 horns, 15°, 90 GHz, 20% band.
 
 use bbi_physics::{Bandpass, PhaseLaw};
 use bbi_sim::{

@@ -5,7 +5,8 @@
 use std::hint::black_box;
 use std::time::Duration;
 
-use bbi_sweep::{Invocation, Provenance, RunOptions, Spec, run_sweep};
+use bbi_results::Provenance;
+use bbi_sweep::{Invocation, RunOptions, parse_spec, run_sweep};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 
 const SPEC: &str = r#"
@@ -19,7 +20,7 @@ fwhm_deg = { linspace = [7, 20, 25] }
 "#;
 
 fn analytic_sweep(c: &mut Criterion) {
-    let spec = Spec::parse(SPEC, "bench.toml").unwrap();
+    let spec = parse_spec(SPEC, "bench.toml").unwrap();
     assert_eq!(spec.n_points(), 10_000);
     let rows = spec.n_points() * spec.ell.len() as u64;
     let out = std::env::temp_dir().join(format!("bbi-sweep-bench-{}", std::process::id()));

@@ -1,56 +1,8 @@
 use std::fmt;
 use std::path::PathBuf;
 
+use bbi_results::{ResultsError, SpecErrors};
 use thiserror::Error;
-
-/// One problem in a sweep specification, located in its file.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct SpecError {
-    /// The spec file as given.
-    pub file: String,
-    /// 1-based line (0 when the problem has no location, e.g. an empty grid).
-    pub line: usize,
-    /// 1-based column.
-    pub column: usize,
-    /// Dotted key path, e.g. `axes.bandwidth`.
-    pub key: String,
-    /// The offending value as written in the file.
-    pub value: String,
-    /// What is wrong, including the allowed range.
-    pub message: String,
-}
-
-impl fmt::Display for SpecError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}:{}:{}: ", self.file, self.line, self.column)?;
-        if !self.key.is_empty() {
-            write!(f, "{}", self.key)?;
-            if !self.value.is_empty() {
-                write!(f, " = {}", self.value)?;
-            }
-            write!(f, ": ")?;
-        }
-        write!(f, "{}", self.message)
-    }
-}
-
-/// All problems found in a spec (validation does not stop at the first one).
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct SpecErrors(pub Vec<SpecError>);
-
-impl fmt::Display for SpecErrors {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for (i, e) in self.0.iter().enumerate() {
-            if i > 0 {
-                write!(f, "; ")?;
-            }
-            write!(f, "{e}")?;
-        }
-        Ok(())
-    }
-}
-
-impl std::error::Error for SpecErrors {}
 
 /// Errors of the sweep driver and the results store.
 #[derive(Debug, Error)]
@@ -58,6 +10,9 @@ pub enum SweepError {
     /// The specification is invalid (bad user input).
     #[error("{0}")]
     Spec(#[from] SpecErrors),
+    /// A record of the results folder could not be read or written.
+    #[error(transparent)]
+    Results(#[from] ResultsError),
     /// A file or folder could not be read or written.
     #[error("{path}: {source}")]
     Io {

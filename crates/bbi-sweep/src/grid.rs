@@ -1,12 +1,9 @@
-//! The grid of a spec: point ids, their parameter values and seeds, shards.
+//! The grid of a spec: point ids, their parameter values and seeds.
 
-use std::fmt;
-use std::str::FromStr;
+use std::ops::Deref;
 
+use bbi_results::{Filter, PARAMS, ParamSet, Shard, Spec, Value, param_index};
 use sha2::{Digest, Sha256};
-
-use crate::params::{P, PARAMS, Value, param_index};
-use crate::spec::{Filter, Spec};
 
 /// One point of the grid.
 #[derive(Debug, Clone, PartialEq)]
@@ -15,40 +12,24 @@ pub struct Point {
     pub id: u64,
     /// Seed of the point's random draws: a hash of the master seed and the values.
     pub seed: u64,
-    /// Values of every parameter, indexed like [`PARAMS`].
-    pub values: Vec<Value>,
+    /// Values of every parameter.
+    pub params: ParamSet,
+}
+
+impl Deref for Point {
+    type Target = ParamSet;
+
+    fn deref(&self) -> &ParamSet {
+        &self.params
+    }
 }
 
 impl Point {
-    /// The value of parameter `p`.
-    pub fn get(&self, p: P) -> &Value {
-        &self.values[p as usize]
-    }
-
-    /// A float parameter.
-    pub fn f(&self, p: P) -> f64 {
-        self.get(p).as_f64()
-    }
-
-    /// An integer parameter.
-    pub fn i(&self, p: P) -> i64 {
-        self.get(p).as_i64()
-    }
-
-    /// A name parameter.
-    pub fn s(&self, p: P) -> &str {
-        self.get(p).as_str()
-    }
-
-    /// A boolean parameter.
-    pub fn b(&self, p: P) -> bool {
-        self.get(p).as_bool()
-    }
-
     /// Whether the point passes a `where` filter.
     pub fn matches(&self, filter: &Filter) -> bool {
+        let values = self.params.values();
         filter.iter().all(|(name, wanted)| {
-            param_index(name).is_some_and(|i| wanted.iter().any(|w| w.matches(&self.values[i])))
+            param_index(name).is_some_and(|i| wanted.iter().any(|w| w.matches(&values[i])))
         })
     }
 }
@@ -118,7 +99,11 @@ impl Grid {
             }
         }
         let seed = point_seed(self.seed, &values);
-        Point { id, seed, values }
+        Point {
+            id,
+            seed,
+            params: ParamSet::from_values(values),
+        }
     }
 
     /// Ids of the points of `shard` (all points when `None`).
@@ -147,42 +132,4 @@ pub fn point_seed(master: u64, values: &[Value]) -> u64 {
     h.update(text.as_bytes());
     let d = h.finalize();
     u64::from_le_bytes(d[..8].try_into().expect("8 bytes"))
-}
-
-/// The `I`-th of `N` deterministic slices of a grid: points with `id % N == I`
-/// (round-robin, so that every shard gets a similar mix of cheap and costly points).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Shard {
-    /// Slice index, 0-based.
-    pub index: u64,
-    /// Number of slices.
-    pub count: u64,
-}
-
-impl Shard {
-    /// Whether point `id` belongs to this shard.
-    pub fn contains(&self, id: u64) -> bool {
-        id % self.count == self.index
-    }
-}
-
-impl fmt::Display for Shard {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}/{}", self.index, self.count)
-    }
-}
-
-impl FromStr for Shard {
-    type Err = String;
-
-    fn from_str(s: &str) -> Result<Self, Self::Err> {
-        let bad = || format!("{s:?}: expected I/N with 0 <= I < N, e.g. 0/4");
-        let (i, n) = s.split_once('/').ok_or_else(bad)?;
-        let index: u64 = i.trim().parse().map_err(|_| bad())?;
-        let count: u64 = n.trim().parse().map_err(|_| bad())?;
-        if count == 0 || index >= count {
-            return Err(bad());
-        }
-        Ok(Self { index, count })
-    }
 }

@@ -7,12 +7,11 @@ use std::path::{Path, PathBuf};
 
 use arrow_array::RecordBatch;
 
+use bbi_results::schema::{Table, meta};
+use bbi_results::{Manifest, Provenance, ResultsDir, RunRecord, Shard, Spec};
+
 use crate::error::SweepError;
-use crate::grid::Shard;
-use crate::runner::{Manifest, RunRecord};
-use crate::schema::{Table, meta};
-use crate::spec::Spec;
-use crate::store::{Provenance, failures, point_ids, read_table, remove_parts, write_tables};
+use crate::store::{failures, point_ids, read_table, remove_parts, write_tables};
 
 /// What a merge produced.
 #[derive(Debug, Clone, PartialEq)]
@@ -58,7 +57,7 @@ struct Input {
 }
 
 fn read_input(dir: &Path) -> Result<Input, SweepError> {
-    if dir.join(crate::store::PARTS_DIR).exists() {
+    if ResultsDir::new(dir).parts().exists() {
         return Err(SweepError::Merge(format!(
             "{} is an unfinished sweep (it has a .parts folder): finish it with \
              `bbi sweep SPEC --resume --out {}` first",

@@ -3,82 +3,12 @@
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::Instant;
 
-use bbi_physics::{
-    Bandpass, Beam, Instrument, KernelModel, PhaseLaw, PhysicsError, ell_records, kernel_profiles,
-};
-use bbi_sim::{McConfig, PhaseScheme, Reconstruction, SampleCount};
+use bbi_physics::{PhysicsError, ell_records, kernel_profiles};
+use bbi_results::{P, Spec};
+use bbi_sim::{McConfig, instrument, kernel_model};
 
 use crate::grid::Point;
-use crate::params::P;
-use crate::spec::Spec;
 use crate::store::PointOutcome;
-
-fn bandpass(p: &Point) -> Result<Bandpass, PhysicsError> {
-    let b = p.f(P::Bandwidth);
-    if p.s(P::Bandpass) == "tophat" {
-        Bandpass::top_hat(b)
-    } else {
-        Bandpass::gaussian(b)
-    }
-}
-
-/// The analytic instrument of a point.
-pub fn instrument(p: &Point) -> Result<Instrument, PhysicsError> {
-    let beam = Beam::from_fwhm_deg(p.f(P::FwhmDeg), p.b(P::BeamFrequencyScaling))?;
-    let mut inst = Instrument::new(beam, bandpass(p)?, p.f(P::Nu0Ghz))?;
-    inst.t_cmb_k = p.f(P::TCmbK);
-    inst.validate()?;
-    Ok(inst)
-}
-
-fn kernel_model(p: &Point) -> KernelModel {
-    if p.s(P::KernelModel) == "refined" {
-        KernelModel::Refined
-    } else {
-        KernelModel::Approximate
-    }
-}
-
-/// The Monte-Carlo configuration of a point (seeded with the point's seed).
-pub fn mc_config(p: &Point) -> Result<McConfig, PhysicsError> {
-    let net = p.f(P::NetUkSqrtS);
-    Ok(McConfig {
-        n_horns: p.i(P::NHorns) as usize,
-        horn_spacing_lambda: p.f(P::HornSpacingLambda),
-        fwhm_deg: p.f(P::FwhmDeg),
-        beam_frequency_scaling: p.b(P::BeamFrequencyScaling),
-        nu0_ghz: p.f(P::Nu0Ghz),
-        bandpass: bandpass(p)?,
-        phase_law: if p.s(P::PhaseLaw) == "linear" {
-            PhaseLaw::Linear
-        } else {
-            PhaseLaw::Constant
-        },
-        phase_range_turns: p.f(P::PhaseRangeTurns),
-        phase_scheme: match p.s(P::PhaseScheme) {
-            "affine" => PhaseScheme::Affine,
-            "random" => PhaseScheme::Random,
-            _ => PhaseScheme::Coherent,
-        },
-        n_phases: p.i(P::NPhases) as usize,
-        n_subbands: p.i(P::NSubbands) as usize,
-        reconstruction: match p.s(P::Reconstruction) {
-            "monochromatic" => Some(Reconstruction::Monochromatic),
-            "extended" => Some(Reconstruction::Extended),
-            "full" => Some(Reconstruction::Full),
-            _ => None,
-        },
-        n_samples: SampleCount::Factor(p.f(P::NSamplesFactor)),
-        n_freq: p.i(P::NFreq) as usize,
-        n_maps: p.i(P::NMaps) as usize,
-        net_uk_sqrt_s: (net > 0.0).then_some(net),
-        sample_time_s: p.f(P::SampleTimeS),
-        seed: p.seed,
-        uv_step: p.f(P::UvStep),
-        auto_terms: p.b(P::AutoTerms),
-        ..McConfig::default()
-    })
-}
 
 /// Whether a point gets kernel profiles / the MC stage under `spec`.
 pub(crate) fn wants(spec: &Spec, p: &Point) -> (bool, bool) {
@@ -117,7 +47,7 @@ pub(crate) fn evaluate(spec: &Spec, point: Point) -> PointOutcome {
     let mut ell = Vec::new();
     let mut kernels = Vec::new();
     if spec.runs_analytic() {
-        let n = point.i(P::NSubbands) as u32;
+        let n = point.count(P::NSubbands) as u32;
         match guarded(|| {
             let inst = instrument(&point)?;
             let rows = ell_records(&inst, &spec.ell, &[n], kernel_model(&point))?;
@@ -138,7 +68,8 @@ pub(crate) fn evaluate(spec: &Spec, point: Point) -> PointOutcome {
     let mut singular_condition_number = None;
     if mc_run {
         match guarded(|| {
-            let config = mc_config(&point).map_err(bbi_sim::SimError::from)?;
+            let config =
+                McConfig::from_params(&point, point.seed).map_err(bbi_sim::SimError::from)?;
             bbi_sim::run(&config).inspect_err(|e| {
                 if let bbi_sim::SimError::Singular {
                     condition_number, ..

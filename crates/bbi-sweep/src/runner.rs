@@ -10,17 +10,20 @@ use std::time::{Instant, SystemTime};
 
 use arrow_array::RecordBatch;
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
-use crate::error::{SpecError, SpecErrors, SweepError};
-use crate::grid::{Grid, Point, Shard};
-use crate::params::{P, PARAMS};
-use crate::point::{evaluate, instrument, mc_config, wants};
-use crate::schema::Table;
-use crate::spec::Spec;
+use bbi_results::schema::Table;
+use bbi_results::{
+    KernelKind, MANIFEST, Manifest, P, PARAMS, Provenance, ResultsDir, RunRecord, Shard, Spec,
+    SpecError, SpecErrors, rfc3339_utc, shell_join,
+};
+use bbi_sim::{McConfig, Reconstruction, instrument};
+
+use crate::arrow::ArrowSchema as _;
+use crate::error::SweepError;
+use crate::grid::{Grid, Point};
+use crate::point::{evaluate, wants};
 use crate::store::{
-    Provenance, batches, failures, point_ids, read_parts, read_table, remove_parts, write_part,
-    write_tables,
+    batches, failures, point_ids, read_parts, read_table, remove_parts, write_part, write_tables,
 };
 
 /// Receives progress events from the runner (the library itself never prints).
@@ -92,31 +95,6 @@ impl Invocation {
     }
 }
 
-/// Quotes `s` for a POSIX shell: unchanged when it only holds safe characters, else in
-/// single quotes (a `'` inside becomes `'\''`).
-pub fn shell_quote(s: &str) -> String {
-    let plain = !s.is_empty()
-        && s.chars()
-            .all(|c| c.is_ascii_alphanumeric() || "-_./=:,+@%".contains(c));
-    if plain {
-        s.to_owned()
-    } else {
-        format!("'{}'", s.replace('\'', r"'\''"))
-    }
-}
-
-/// Joins arguments into one line that a POSIX shell splits back into the same arguments.
-pub fn shell_join<I>(args: I) -> String
-where
-    I: IntoIterator,
-    I::Item: AsRef<str>,
-{
-    args.into_iter()
-        .map(|a| shell_quote(a.as_ref()))
-        .collect::<Vec<_>>()
-        .join(" ")
-}
-
 /// The kernel's host name, else what `hostname` prints.
 fn host_name() -> Option<String> {
     let from_proc = fs::read_to_string("/proc/sys/kernel/hostname").ok();
@@ -131,111 +109,6 @@ fn host_name() -> Option<String> {
     })?;
     let name = name.trim();
     (!name.is_empty()).then(|| name.to_owned())
-}
-
-/// Seconds since the Unix epoch as an RFC 3339 UTC timestamp (`2026-12-13T15:04:05Z`),
-/// proleptic Gregorian, by H. Hinnant's civil-from-days algorithm.
-pub fn rfc3339_utc(unix_secs: u64) -> String {
-    let days = (unix_secs / 86_400).cast_signed();
-    let rem = unix_secs % 86_400;
-    let z = days + 719_468;
-    let era = z.div_euclid(146_097);
-    let doe = z.rem_euclid(146_097);
-    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
-    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
-    let mp = (5 * doy + 2) / 153;
-    let d = doy - (153 * mp + 2) / 5 + 1;
-    let m = if mp < 10 { mp + 3 } else { mp - 9 };
-    let y = yoe + era * 400 + i64::from(m <= 2);
-    format!(
-        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
-        rem / 3600,
-        (rem / 60) % 60,
-        rem % 60
-    )
-}
-
-/// One run of `bbi sweep` into a folder (the first, each `--resume`; after `bbi merge`,
-/// those of every shard).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RunRecord {
-    /// `I/N` when the run computed one shard.
-    pub shard: Option<String>,
-    /// Start time, UTC, RFC 3339.
-    pub started_at: String,
-    /// The command line.
-    pub command_line: String,
-    /// Host name, when known.
-    pub host: Option<String>,
-    /// Worker threads.
-    pub threads: usize,
-    /// Wall time of the run in s.
-    pub wall_time_s: f64,
-    /// Points evaluated by this run (not those kept from earlier runs).
-    pub points_run: u64,
-    /// The run stopped on an interrupt before every point was done.
-    pub interrupted: bool,
-}
-
-/// `sweep.json` in a results folder: what the folder holds, checked on `--resume`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Manifest {
-    /// SHA-256 of the normalized spec.
-    pub spec_hash: String,
-    /// `I/N` when the folder holds one shard.
-    pub shard: Option<String>,
-    /// bbi version that created the folder.
-    pub version: String,
-    /// Git commit, when known.
-    pub git_sha: Option<String>,
-    /// The normalized spec.
-    pub spec: serde_json::Value,
-    /// The runs that computed the folder's points, oldest first (empty in folders written
-    /// before runs were recorded).
-    #[serde(default)]
-    pub runs: Vec<RunRecord>,
-}
-
-/// File name of the manifest.
-pub const MANIFEST: &str = "sweep.json";
-
-impl Manifest {
-    pub(crate) fn new(spec: &Spec, shard: Option<Shard>, prov: &Provenance) -> Self {
-        Self {
-            spec_hash: spec.hash(),
-            shard: shard.map(|s| s.to_string()),
-            version: prov.version.clone(),
-            git_sha: prov.git_sha.clone(),
-            spec: serde_json::from_str(&spec.normalized_json()).expect("valid JSON"),
-            runs: Vec::new(),
-        }
-    }
-
-    /// Reads `dir/sweep.json` (`None` when absent).
-    pub fn read(dir: &Path) -> Result<Option<Self>, SweepError> {
-        let path = dir.join(MANIFEST);
-        match fs::read_to_string(&path) {
-            Ok(text) => serde_json::from_str(&text)
-                .map(Some)
-                .map_err(|e| SweepError::format(&path, e)),
-            Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-            Err(e) => Err(SweepError::io(&path, e)),
-        }
-    }
-
-    pub(crate) fn write(&self, dir: &Path) -> Result<(), SweepError> {
-        let path = dir.join(MANIFEST);
-        let tmp = dir.join(".sweep.json.tmp");
-        let text = serde_json::to_string_pretty(self).expect("serializable") + "\n";
-        fs::write(&tmp, text).map_err(|e| SweepError::io(&tmp, e))?;
-        fs::rename(&tmp, &path).map_err(|e| SweepError::io(&path, e))
-    }
-
-    /// The spec it records.
-    pub fn spec(&self) -> Result<Spec, SweepError> {
-        Spec::from_normalized_json(&self.spec.to_string())
-            .map_err(|e| SweepError::format(MANIFEST, e))
-    }
 }
 
 /// Estimated size and cost of a sweep (for `--dry-run`).
@@ -259,10 +132,11 @@ fn mc_cost_s(p: &Point) -> f64 {
     let side = (p.i(P::NHorns) as f64).sqrt();
     let classes = ((2.0 * side - 1.0).powi(2) - 1.0) / 2.0;
     let nsb = p.i(P::NSubbands) as f64;
-    let per_class = match (p.s(P::Reconstruction), nsb > 1.0) {
-        ("full", _) => 8.0 * nsb,
-        ("monochromatic", _) | ("auto", false) => 8.0,
-        _ => 2.0 * nsb + 6.0,
+    let kind = McConfig::from_params(p, p.seed).map(|c| c.reconstruction_kind());
+    let per_class = match kind {
+        Ok(Reconstruction::Full) => 8.0 * nsb,
+        Ok(Reconstruction::Monochromatic) => 8.0,
+        Ok(Reconstruction::Extended) | Err(_) => 2.0 * nsb + 6.0,
     };
     let unknowns = per_class * classes;
     let n_d = p.f(P::NSamplesFactor) * unknowns;
@@ -272,10 +146,9 @@ fn mc_cost_s(p: &Point) -> f64 {
 }
 
 fn analytic_cost_s(spec: &Spec, p: &Point, kernels: bool) -> f64 {
-    let per_row = if p.s(P::KernelModel) == "refined" {
-        2e-5
-    } else {
-        3e-7
+    let per_row = match p.choice(P::KernelModel) {
+        KernelKind::Refined => 2e-5,
+        KernelKind::Approximate => 3e-7,
     };
     let kernel_rows = if kernels {
         spec.kernels
@@ -322,7 +195,7 @@ pub fn describe(spec: &Spec, p: &Point) -> String {
         .iter()
         .enumerate()
         .filter(|(_, d)| spec.dims.iter().any(|dim| dim.contains_key(d.name)))
-        .map(|(i, d)| format!("{}={}", d.name, p.values[i]))
+        .map(|(i, d)| format!("{}={}", d.name, p.values()[i]))
         .collect::<Vec<_>>()
         .join(" ")
 }
@@ -349,7 +222,7 @@ pub fn validate_points(spec: &Spec, shard: Option<Shard>) -> Result<(), SpecErro
                 found.push((id, param, e.to_string()));
             }
             if mc {
-                let checked = mc_config(&p)
+                let checked = McConfig::from_params(&p, p.seed)
                     .map_err(bbi_sim::SimError::from)
                     .and_then(|c| c.validate());
                 if let Err(e) = checked {
@@ -413,14 +286,10 @@ fn chunks(spec: &Spec, grid: &Grid, ids: &[u64]) -> Vec<Vec<u64>> {
     out
 }
 
-fn finals_exist(out: &Path) -> bool {
-    Table::ALL.iter().all(|t| out.join(t.file_name()).exists())
-}
-
 /// Batches of earlier runs: the parts if any (flag true), else complete final tables.
 fn previous(out: &Path) -> Result<(Vec<[RecordBatch; 4]>, bool), SweepError> {
     let parts = read_parts(out)?;
-    if !parts.is_empty() || !finals_exist(out) {
+    if !parts.is_empty() || !ResultsDir::new(out).is_complete() {
         return Ok((parts, true));
     }
     let mut tables = Vec::new();
@@ -645,30 +514,4 @@ pub fn failure_report(failures: &[(u64, String)], limit: usize) -> String {
         if failures.len() > limit { ", ..." } else { "" }
     ));
     lines.join("\n")
-}
-
-#[cfg(test)]
-mod tests {
-    use super::{rfc3339_utc, shell_join};
-
-    #[test]
-    fn rfc3339_dates() {
-        assert_eq!(rfc3339_utc(0), "1970-01-01T00:00:00Z");
-        // From `date -u -d @951827696`: a leap day, and the end of a century leap year.
-        assert_eq!(rfc3339_utc(951_827_696), "2000-02-29T12:34:56Z");
-        assert_eq!(rfc3339_utc(978_307_199), "2000-12-31T23:59:59Z");
-        assert_eq!(rfc3339_utc(1_797_120_000), "2026-12-13T00:00:00Z");
-    }
-
-    #[test]
-    fn command_lines_are_quoted_only_where_needed() {
-        assert_eq!(
-            shell_join(["bbi", "sweep", "sweeps/a.toml", "--shard", "0/4"]),
-            "bbi sweep sweeps/a.toml --shard 0/4"
-        );
-        assert_eq!(
-            shell_join(["bbi", "--out", "my results", "", "it's", "ℓ=100"]),
-            r"bbi --out 'my results' '' 'it'\''s' 'ℓ=100'"
-        );
-    }
 }

@@ -1,190 +1,39 @@
-//! Sweep specifications: TOML with spans → a validated, normalized [`Spec`].
-//!
-//! The normalized spec is the fully expanded form (every range turned into its values,
-//! every unset parameter given its default); its JSON is what gets hashed, stored in the
-//! Parquet metadata and compared on `--resume` and `bbi merge`.
+//! Sweep specification files: TOML with spans → a validated, normalized [`Spec`], every
+//! problem reported with its file, line, column, key and value.
 
 use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
 use std::path::Path;
 
-use serde::{Deserialize, Serialize};
-use sha2::{Digest, Sha256};
+use bbi_results::{
+    Allowed, DEFAULT_KERNEL_POINTS, DEFAULT_ROW_GROUP_POINTS, DefaultValue, Filter, KernelSpec,
+    Kind, Location, MAX_POINTS, PARAMS, ParamDef, Spec, SpecError, SpecErrors, Stage, Value,
+    param_index,
+};
 use toml::Spanned;
 use toml::de::{DeTable, DeValue};
 
-use crate::error::{SpecError, SpecErrors, SweepError};
-use crate::params::{Allowed, DefaultValue, Kind, PARAMS, ParamDef, Stage, Value, param_index};
+use crate::error::SweepError;
 
-/// Largest grid a spec may describe.
-pub const MAX_POINTS: u64 = 100_000_000;
-
-/// Default number of points per Parquet row group.
-pub const DEFAULT_ROW_GROUP_POINTS: usize = 256;
-
-/// Default number of samples of each kernel profile.
-pub const DEFAULT_KERNEL_POINTS: usize = 41;
-
-/// Parameters restricted to given values: a point matches when every listed parameter
-/// takes one of its listed values (empty filter: every point).
-pub type Filter = BTreeMap<String, Vec<Value>>;
-
-/// Longitudinal kernel profiles to tabulate (`kernels.parquet`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct KernelSpec {
-    /// Reference multipoles ℓ0.
-    pub ell0: Vec<f64>,
-    /// Samples of w/u0 per profile.
-    pub n_points: usize,
-    /// Points that get profiles (kernels depend only on the instrument, so a filter
-    /// such as `{ n_subbands = [1], phase_law = ["constant"] }` avoids duplicates).
-    #[serde(rename = "where")]
-    pub filter: Filter,
+/// Reads and validates a spec file.
+pub fn load_spec(path: &Path) -> Result<Spec, SweepError> {
+    let text = std::fs::read_to_string(path).map_err(|e| SweepError::io(path, e))?;
+    Ok(parse_spec(&text, &path.display().to_string())?)
 }
 
-/// A validated, normalized sweep specification.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Spec {
-    /// Sweep name (default output folder `results/<name>`).
-    pub name: String,
-    /// Free text.
-    pub description: String,
-    /// Master seed; each point's seed hashes it with the point's parameters.
-    pub seed: u64,
-    /// Stages in canonical order: a non-empty subset of `analytic`, `mc`.
-    pub stages: Vec<String>,
-    /// ℓ grid of the analytic stage.
-    pub ell: Vec<f64>,
-    /// Points per Parquet row group.
-    pub row_group_points: usize,
-    /// Kernel profiles, if requested.
-    pub kernels: Option<KernelSpec>,
-    /// Points on which the MC stage runs: those matching any of these filters (no
-    /// filter: every point, when `mc` is a stage). One per `[[mc]]` table.
-    pub mc_where: Vec<Filter>,
-    /// Every parameter that does not vary, with its value (defaults included).
-    pub fixed: BTreeMap<String, Value>,
-    /// Grid dimensions in canonical order (earlier varies slower): each is one axis or
-    /// one zip group, mapping its parameters to equally long value lists.
-    pub dims: Vec<BTreeMap<String, Vec<Value>>>,
-    /// Where each parameter was set in the file, for errors found later.
-    #[serde(skip)]
-    pub locations: HashMap<String, Location>,
-}
-
-/// A place in the spec file.
-#[derive(Debug, Clone, PartialEq, Eq, Default)]
-pub struct Location {
-    /// The file as given.
-    pub file: String,
-    /// 1-based line.
-    pub line: usize,
-    /// 1-based column.
-    pub column: usize,
-    /// Dotted key.
-    pub key: String,
-    /// Source text of the value.
-    pub value: String,
-}
-
-impl Location {
-    /// An error at this location.
-    pub fn error(&self, message: impl Into<String>) -> SpecError {
-        SpecError {
-            file: self.file.clone(),
-            line: self.line,
-            column: self.column,
-            key: self.key.clone(),
-            value: self.value.clone(),
-            message: message.into(),
-        }
-    }
-}
-
-impl Spec {
-    /// Reads and validates a spec file.
-    pub fn load(path: &Path) -> Result<Self, SweepError> {
-        let text = std::fs::read_to_string(path).map_err(|e| SweepError::io(path, e))?;
-        Ok(Self::parse(&text, &path.display().to_string())?)
-    }
-
-    /// Parses and validates spec text; `file` names it in errors.
-    pub fn parse(text: &str, file: &str) -> Result<Self, SpecErrors> {
-        let mut p = Parser {
-            src: text,
-            file,
-            errors: Vec::new(),
-            locations: HashMap::new(),
-            mc_is_array: false,
-        };
-        let spec = p.document();
-        match spec {
-            Some(spec) if p.errors.is_empty() => Ok(spec),
-            _ => Err(SpecErrors(p.errors)),
-        }
-    }
-
-    /// Reads a normalized spec back from its JSON (Parquet metadata, `sweep.json`).
-    pub fn from_normalized_json(json: &str) -> Result<Self, serde_json::Error> {
-        let mut spec: Self = serde_json::from_str(json)?;
-        // Untagged JSON numbers: a float parameter written as an integer stays a float.
-        let fix = |name: &str, v: &mut Value| {
-            if let (Some(i), Value::Int(n)) = (param_index(name), &*v)
-                && PARAMS[i].kind == Kind::Float
-            {
-                *v = Value::Float(*n as f64);
-            }
-        };
-        for (k, v) in &mut spec.fixed {
-            fix(k, v);
-        }
-        for dim in &mut spec.dims {
-            for (k, vs) in dim.iter_mut() {
-                for v in vs.iter_mut() {
-                    fix(k, v);
-                }
-            }
-        }
-        Ok(spec)
-    }
-
-    /// Canonical JSON of the normalized spec (what is hashed and stored).
-    pub fn normalized_json(&self) -> String {
-        serde_json::to_string(self).expect("a spec always serializes")
-    }
-
-    /// SHA-256 (hex) of [`Spec::normalized_json`].
-    pub fn hash(&self) -> String {
-        hex(&Sha256::digest(self.normalized_json().as_bytes()))
-    }
-
-    /// Whether the analytic stage runs.
-    pub fn runs_analytic(&self) -> bool {
-        self.stages.iter().any(|s| s == "analytic")
-    }
-
-    /// Whether the MC stage runs (on the points matching [`Spec::mc_where`]).
-    pub fn runs_mc(&self) -> bool {
-        self.stages.iter().any(|s| s == "mc")
-    }
-
-    /// Number of grid points.
-    pub fn n_points(&self) -> u64 {
-        self.dims
-            .iter()
-            .map(|d| d.values().next().map_or(1, Vec::len) as u64)
-            .product()
-    }
-
-    /// The location of a parameter's setting (or a location naming only the key).
-    pub fn location_of(&self, param: &str) -> Location {
-        self.locations
-            .get(param)
-            .cloned()
-            .unwrap_or_else(|| Location {
-                key: param.to_owned(),
-                ..Location::default()
-            })
+/// Parses and validates spec text; `file` names it in errors.
+pub fn parse_spec(text: &str, file: &str) -> Result<Spec, SpecErrors> {
+    let mut p = Parser {
+        src: text,
+        file,
+        errors: Vec::new(),
+        locations: HashMap::new(),
+        mc_is_array: false,
+    };
+    let spec = p.document();
+    match spec {
+        Some(spec) if p.errors.is_empty() => Ok(spec),
+        _ => Err(SpecErrors(p.errors)),
     }
 }
 
@@ -230,14 +79,6 @@ fn declared_dims(axes: Option<&Val<'_>>, zip: Option<&Val<'_>>) -> Vec<(String, 
         }
     }
     out
-}
-
-pub(crate) fn hex(bytes: &[u8]) -> String {
-    use std::fmt::Write;
-    bytes.iter().fold(String::new(), |mut s, b| {
-        let _ = write!(s, "{b:02x}");
-        s
-    })
 }
 
 const ELL_DEF: ParamDef = ParamDef {
@@ -642,7 +483,7 @@ impl Parser<'_> {
                 key,
                 format!(
                     "unknown parameter{hint}; parameters: {}",
-                    crate::params::param_names().join(", ")
+                    bbi_results::param_names().join(", ")
                 ),
             );
             return None;
@@ -911,7 +752,7 @@ impl Parser<'_> {
                     &key,
                     format!(
                         "unknown parameter; parameters: {}",
-                        crate::params::param_names().join(", ")
+                        bbi_results::param_names().join(", ")
                     ),
                 );
                 continue;
@@ -1001,7 +842,7 @@ impl Parser<'_> {
 }
 
 fn floats(vals: &[Value]) -> Vec<f64> {
-    vals.iter().map(Value::as_f64).collect()
+    vals.iter().filter_map(Value::as_f64).collect()
 }
 
 /// The registered parameter closest to a misspelt name (edit distance ≤ 3).

@@ -25,11 +25,12 @@ use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 use parquet::schema::types::ColumnPath;
 
+use bbi_results::schema::{McScalar, SCHEMA_VERSION, STATUS_FAILED, STATUS_OK, Table, col, meta};
+use bbi_results::{Kind, PARAMS, Provenance, ResultsDir, Spec};
+
+use crate::arrow::ArrowSchema as _;
 use crate::error::SweepError;
 use crate::grid::Point;
-use crate::params::{Kind, PARAMS};
-use crate::schema::{MC_COLUMNS, SCHEMA_VERSION, STATUS_FAILED, STATUS_OK, Table, col, meta};
-use crate::spec::Spec;
 
 /// Everything one point produced.
 #[derive(Debug, Clone)]
@@ -51,15 +52,6 @@ pub struct PointOutcome {
     /// Condition number of the design matrix when the MC stage failed on it as singular
     /// (written to `condition_number`, which the MC result fills otherwise).
     pub singular_condition_number: Option<f64>,
-}
-
-/// Who wrote a dataset: stored in every table's key–value metadata.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct Provenance {
-    /// Version of the bbi binary.
-    pub version: String,
-    /// Git commit the binary was built from (`-dirty` with uncommitted changes), when known.
-    pub git_sha: Option<String>,
 }
 
 /// The four tables' batches for a set of outcomes, in [`Table::ALL`] order.
@@ -92,22 +84,10 @@ fn batch(table: Table, columns: Vec<ArrayRef>) -> RecordBatch {
 }
 
 /// The MC scalar column `name` of a summary (counts as floats, converted by the caller).
-fn mc_scalar(name: &str, s: &bbi_sim::McSummary) -> f64 {
-    match name {
-        col::LEAKAGE => s.leakage,
-        col::CONDITION_NUMBER => s.condition_number,
-        col::N_UNKNOWNS => s.n_unknowns as f64,
-        col::N_SAMPLES => s.n_samples as f64,
-        col::REL_ERR_TT => s.rel_err_tt,
-        col::REL_ERR_EE => s.rel_err_ee,
-        col::REL_ERR_BB => s.rel_err_bb,
-        col::REL_ERR_EXPECTED => s.rel_err_expected,
-        col::VIS_REL_ERR_I => s.vis_rel_err_i,
-        col::VIS_REL_ERR_POL => s.vis_rel_err_pol,
-        col::POL_POWER_BIAS => s.pol_power_bias,
-        col::SIGMA_VIS_UK_SR => s.sigma_vis_uk_sr,
-        other => unreachable!("{other} is not an MC column"),
-    }
+/// A point value of another kind than its registry entry: points are built from
+/// [`bbi_results::ParamSet`]s, which check kinds, so this is a bug.
+fn kind_bug<T>(name: &str) -> T {
+    panic!("{name} holds a value of another kind")
 }
 
 fn points_batch(outcomes: &[PointOutcome]) -> RecordBatch {
@@ -115,17 +95,18 @@ fn points_batch(outcomes: &[PointOutcome]) -> RecordBatch {
         outcomes.iter().map(|o| o.point.id),
     ))];
     for (i, p) in PARAMS.iter().enumerate() {
-        let vals = outcomes.iter().map(|o| &o.point.values[i]);
+        let vals = outcomes.iter().map(|o| &o.point.values()[i]);
         cols.push(match p.kind {
-            Kind::Float => floats(vals.map(crate::params::Value::as_f64)),
+            Kind::Float => floats(vals.map(|v| v.as_f64().unwrap_or_else(|| kind_bug(p.name)))),
             Kind::Int => Arc::new(Int64Array::from_iter_values(
-                vals.map(super::params::Value::as_i64),
+                vals.map(|v| v.as_i64().unwrap_or_else(|| kind_bug(p.name))),
             )),
             Kind::Str => Arc::new(StringArray::from_iter_values(
-                vals.map(super::params::Value::as_str),
+                vals.map(|v| v.as_str().unwrap_or_else(|| kind_bug(p.name))),
             )),
             Kind::Bool => Arc::new(BooleanArray::from(
-                vals.map(super::params::Value::as_bool).collect::<Vec<_>>(),
+                vals.map(|v| v.as_bool().unwrap_or_else(|| kind_bug(p.name)))
+                    .collect::<Vec<_>>(),
             )),
         });
     }
@@ -135,13 +116,13 @@ fn points_batch(outcomes: &[PointOutcome]) -> RecordBatch {
     cols.push(Arc::new(BooleanArray::from(
         outcomes.iter().map(|o| o.mc_run).collect::<Vec<_>>(),
     )));
-    for name in MC_COLUMNS {
+    for scalar in McScalar::ALL {
         let vals = outcomes.iter().map(|o| match &o.mc {
-            Some(m) => Some(mc_scalar(name, &m.summary)),
-            None if name == col::CONDITION_NUMBER => o.singular_condition_number,
+            Some(m) => Some(m.summary.scalar(scalar)),
+            None if scalar == McScalar::ConditionNumber => o.singular_condition_number,
             None => None,
         });
-        cols.push(if crate::schema::mc_column_type(name) == DataType::Int64 {
+        cols.push(if scalar.is_count() {
             Arc::new(vals.map(|v| v.map(|x| x as i64)).collect::<Int64Array>())
         } else {
             Arc::new(vals.collect::<Float64Array>())
@@ -228,7 +209,6 @@ fn mc_batch(outcomes: &[PointOutcome]) -> RecordBatch {
 // Part files
 
 /// Folder of completed part directories inside a results folder.
-pub(crate) const PARTS_DIR: &str = ".parts";
 
 fn part_file(dir: &Path, table: Table) -> PathBuf {
     dir.join(format!("{}.arrow", table.name()))
@@ -240,7 +220,7 @@ pub(crate) fn write_part(
     first_id: u64,
     tables: &[RecordBatch; 4],
 ) -> Result<(), SweepError> {
-    let parts = out.join(PARTS_DIR);
+    let parts = ResultsDir::new(out).parts();
     let tmp = parts.join(format!("tmp-{first_id:012}"));
     let done = parts.join(format!("part-{first_id:012}"));
     fs::create_dir_all(&tmp).map_err(|e| SweepError::io(&tmp, e))?;
@@ -258,7 +238,7 @@ pub(crate) fn write_part(
 /// Completed parts of a results folder, each as its four tables. Removes the temporary
 /// folders an interrupted run left behind.
 pub(crate) fn read_parts(out: &Path) -> Result<Vec<[RecordBatch; 4]>, SweepError> {
-    let parts = out.join(PARTS_DIR);
+    let parts = ResultsDir::new(out).parts();
     if !parts.exists() {
         return Ok(Vec::new());
     }
@@ -296,7 +276,7 @@ pub(crate) fn read_parts(out: &Path) -> Result<Vec<[RecordBatch; 4]>, SweepError
 }
 
 pub(crate) fn remove_parts(out: &Path) -> Result<(), SweepError> {
-    let parts = out.join(PARTS_DIR);
+    let parts = ResultsDir::new(out).parts();
     if parts.exists() {
         fs::remove_dir_all(&parts).map_err(|e| SweepError::io(&parts, e))?;
     }
@@ -573,5 +553,5 @@ pub fn table_fingerprint(path: &Path, ignore: &[&str]) -> Result<(String, usize)
         h.update(k.as_bytes());
         h.update(v.as_bytes());
     }
-    Ok((crate::spec::hex(&h.finalize()), projected.num_rows()))
+    Ok((bbi_results::hex(&h.finalize()), projected.num_rows()))
 }

@@ -7,7 +7,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use bbi_sweep::shell_quote;
+use bbi_results::{ResultsDir, shell_quote};
 
 /// Everything the scripts depend on; all paths absolute.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -46,17 +46,17 @@ pub struct Resources {
 impl Plan {
     /// Folder of the per-shard outputs.
     pub fn shards_dir(&self) -> PathBuf {
-        self.results.join("shards")
+        ResultsDir::new(&self.results).shards()
     }
 
     /// Output folder of shard `i`.
     pub fn shard_dir(&self, i: u32) -> PathBuf {
-        self.shards_dir().join(i.to_string())
+        ResultsDir::new(&self.results).shard(u64::from(i))
     }
 
     /// Folder of the scripts and the job logs.
     pub fn slurm_dir(&self) -> PathBuf {
-        self.results.join("slurm")
+        ResultsDir::new(&self.results).slurm()
     }
 
     /// Path of the job-array script.

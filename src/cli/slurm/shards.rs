@@ -11,14 +11,13 @@ use serde::{Deserialize, Serialize};
 
 use super::run_slurm;
 use super::script::Plan;
-use bbi_sweep::schema::Table;
-use bbi_sweep::{Manifest, Spec};
+use bbi_results::{Manifest, ResultsDir, Spec};
 
 use crate::cli::usage;
 
 /// Reads and validates the spec: a bad spec is a usage error, found before any job runs.
 pub fn load_spec(path: &Path) -> Result<Spec> {
-    Spec::load(path).map_err(|e| usage("SPEC", e))
+    bbi_sweep::load_spec(path).map_err(|e| usage("SPEC", e))
 }
 
 /// Shards whose folder holds every result table. The sweep writes each table under a
@@ -55,7 +54,7 @@ pub fn complete_shards(plan: &Plan, spec: &Spec) -> Result<BTreeSet<u32>> {
                 ),
             ));
         }
-        if Table::ALL.iter().all(|t| dir.join(t.file_name()).is_file()) {
+        if ResultsDir::new(&dir).is_complete() {
             complete.insert(i);
         }
     }

@@ -1,7 +1,7 @@
 //! Section 7: provenance (file metadata, the spec, the sweep's runs from `sweep.json`,
 //! the report's own command line, wall-time statistics).
 
-use bbi_sweep::{Manifest, RunRecord};
+use bbi_results::{Manifest, RunRecord};
 
 use super::Builder;
 use crate::columns as c;
@@ -9,7 +9,7 @@ use crate::context::{Code, Fact, Section, Table};
 use crate::dataset::{TableKind, num};
 use crate::error::Result;
 use crate::format::sig;
-use bbi_sweep::rfc3339_utc;
+use bbi_results::rfc3339_utc;
 
 /// Longest metadata value shown in the table (the spec has its own block).
 const MAX_VALUE_CHARS: usize = 160;

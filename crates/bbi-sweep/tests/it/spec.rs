@@ -1,8 +1,9 @@
 //! Spec parsing, validation errors and grid expansion.
 
-use bbi_sweep::{Grid, P, Shard, Spec, Value};
+use bbi_results::{BandShape, P, Shard, ShifterLaw, Spec, Value};
+use bbi_sweep::{Grid, load_spec, parse_spec};
 
-const ISSUE_EXAMPLE: &str = r#"
+const EXAMPLE_SPEC: &str = r#"
 name = "study-1"
 seed = 42
 stages = ["analytic", "mc"]          # "mc" optional
@@ -26,12 +27,12 @@ n_samples_factor = [4, 6]
 "#;
 
 fn err(text: &str) -> String {
-    Spec::parse(text, "t.toml").unwrap_err().to_string()
+    parse_spec(text, "t.toml").unwrap_err().to_string()
 }
 
 #[test]
-fn issue_example_parses() {
-    let spec = Spec::parse(ISSUE_EXAMPLE, "t.toml").unwrap();
+fn example_spec_parses() {
+    let spec = parse_spec(EXAMPLE_SPEC, "t.toml").unwrap();
     assert_eq!(spec.n_points(), 3 * 3 * 3 * 2 * 2 * 2);
     assert_eq!(spec.ell.len(), 15);
     assert_eq!(spec.ell[0], 20.0);
@@ -64,7 +65,7 @@ fn issue_example_parses() {
 
 #[test]
 fn grid_is_row_major_and_zip_varies_together() {
-    let spec = Spec::parse(ISSUE_EXAMPLE, "t.toml").unwrap();
+    let spec = parse_spec(EXAMPLE_SPEC, "t.toml").unwrap();
     let grid = Grid::new(&spec);
     assert_eq!(grid.len(), 216);
     let p0 = grid.point(0);
@@ -73,33 +74,39 @@ fn grid_is_row_major_and_zip_varies_together() {
     assert_eq!(p0.f(P::NSamplesFactor), 4.0);
     assert_eq!(p1.i(P::NPhases), 15);
     assert_eq!(p1.f(P::NSamplesFactor), 6.0);
-    assert_eq!(p1.s(P::PhaseLaw), "constant");
-    assert_eq!(grid.point(2).s(P::PhaseLaw), "linear");
+    assert_eq!(p1.choice::<ShifterLaw>(P::PhaseLaw), ShifterLaw::Constant);
+    assert_eq!(
+        grid.point(2).choice::<ShifterLaw>(P::PhaseLaw),
+        ShifterLaw::Linear
+    );
     assert_eq!(grid.point(215).f(P::Bandwidth), 0.3);
-    assert_eq!(grid.point(215).s(P::Bandpass), "tophat");
+    assert_eq!(
+        grid.point(215).choice::<BandShape>(P::Bandpass),
+        BandShape::TopHat
+    );
     assert_eq!(grid.point(215).f(P::FwhmDeg), 20.0);
     assert_eq!(grid.point(0).f(P::FwhmDeg), 7.0);
     // Every combination exactly once.
     let mut seen = std::collections::HashSet::new();
     for id in 0..grid.len() {
         let p = grid.point(id);
-        assert!(seen.insert(format!("{:?}", p.values)));
+        assert!(seen.insert(format!("{:?}", p.values())));
     }
     // Seeds differ between points and do not depend on the point id.
     assert_ne!(grid.point(0).seed, grid.point(1).seed);
     let reordered =
-        ISSUE_EXAMPLE.replace("bandwidth = [0.1, 0.2, 0.3]", "bandwidth = [0.3, 0.2, 0.1]");
-    let g2 = Grid::new(&Spec::parse(&reordered, "t.toml").unwrap());
+        EXAMPLE_SPEC.replace("bandwidth = [0.1, 0.2, 0.3]", "bandwidth = [0.3, 0.2, 0.1]");
+    let g2 = Grid::new(&parse_spec(&reordered, "t.toml").unwrap());
     assert_eq!(g2.point(215).f(P::Bandwidth), 0.1);
     let same = (0..216)
-        .find(|&i| grid.point(i).values == g2.point(0).values)
+        .find(|&i| grid.point(i).params == g2.point(0).params)
         .unwrap();
     assert_eq!(grid.point(same).seed, g2.point(0).seed);
 }
 
 #[test]
 fn sizes_of_ranges_and_defaults() {
-    let spec = Spec::parse(
+    let spec = parse_spec(
         r#"
 name = "s"
 ell = { logspace = [10, 1000, 3] }
@@ -118,13 +125,13 @@ fwhm_deg = { logspace = [5, 20, 3] }
     assert_eq!(g.point(23).i(P::NSubbands), 8);
     assert!((g.point(1).f(P::FwhmDeg) - 10.0).abs() < 1e-12);
     // No axes at all: one point.
-    let one = Spec::parse("name = \"x\"\nell = [100]\n", "t.toml").unwrap();
+    let one = parse_spec("name = \"x\"\nell = [100]\n", "t.toml").unwrap();
     assert_eq!(one.n_points(), 1);
 }
 
 #[test]
 fn shards_partition_the_grid() {
-    let spec = Spec::parse(ISSUE_EXAMPLE, "t.toml").unwrap();
+    let spec = parse_spec(EXAMPLE_SPEC, "t.toml").unwrap();
     let grid = Grid::new(&spec);
     let mut all: Vec<u64> = (0..5)
         .flat_map(|i| grid.ids(Some(Shard { index: i, count: 5 })))
@@ -142,14 +149,10 @@ fn shards_partition_the_grid() {
 
 #[test]
 fn hash_is_stable_and_sensitive() {
-    let a = Spec::parse(ISSUE_EXAMPLE, "a.toml").unwrap();
-    let b = Spec::parse(
-        &ISSUE_EXAMPLE.replace("# or an explicit list", ""),
-        "b.toml",
-    )
-    .unwrap();
+    let a = parse_spec(EXAMPLE_SPEC, "a.toml").unwrap();
+    let b = parse_spec(&EXAMPLE_SPEC.replace("# or an explicit list", ""), "b.toml").unwrap();
     assert_eq!(a.hash(), b.hash(), "comments and file names do not matter");
-    let c = Spec::parse(&ISSUE_EXAMPLE.replace("seed = 42", "seed = 43"), "a.toml").unwrap();
+    let c = parse_spec(&EXAMPLE_SPEC.replace("seed = 42", "seed = 43"), "a.toml").unwrap();
     assert_ne!(a.hash(), c.hash());
     let back = Spec::from_normalized_json(&a.normalized_json()).unwrap();
     assert_eq!(back.hash(), a.hash());
@@ -158,7 +161,7 @@ fn hash_is_stable_and_sensitive() {
 
 #[test]
 fn out_of_range_names_file_line_key_value_and_range() {
-    let text = ISSUE_EXAMPLE.replace("bandwidth = [0.1, 0.2, 0.3]", "bandwidth = [0.1, 2.5, 0.3]");
+    let text = EXAMPLE_SPEC.replace("bandwidth = [0.1, 0.2, 0.3]", "bandwidth = [0.1, 2.5, 0.3]");
     let e = err(&text);
     assert!(e.contains("t.toml:13:19:"), "{e}");
     assert!(e.contains("axes.bandwidth = 2.5"), "{e}");
@@ -167,28 +170,28 @@ fn out_of_range_names_file_line_key_value_and_range() {
 
 #[test]
 fn unknown_key_and_wrong_type() {
-    let e = err(&ISSUE_EXAMPLE.replace("bandwidth = [", "bandwith = ["));
+    let e = err(&EXAMPLE_SPEC.replace("bandwidth = [", "bandwith = ["));
     assert!(
         e.contains("t.toml:13:1: axes.bandwith = [0.1, 0.2, 0.3]: unknown parameter"),
         "{e}"
     );
     assert!(e.contains("did you mean bandwidth?"), "{e}");
-    let e = err(&ISSUE_EXAMPLE.replace("n_horns = 16", "n_horns = \"16\""));
+    let e = err(&EXAMPLE_SPEC.replace("n_horns = 16", "n_horns = \"16\""));
     assert!(
         e.contains("t.toml:9:11: fixed.n_horns = \"16\": expected an integer, got string"),
         "{e}"
     );
-    let e = err(&ISSUE_EXAMPLE.replace("n_horns = 16", "n_horns = 15"));
+    let e = err(&EXAMPLE_SPEC.replace("n_horns = 16", "n_horns = 15"));
     assert!(e.contains("perfect squares in [4, 1024]"), "{e}");
-    let e = err(&ISSUE_EXAMPLE.replace("\"tophat\"]", "\"boxcar\"]"));
+    let e = err(&EXAMPLE_SPEC.replace("\"tophat\"]", "\"boxcar\"]"));
     assert!(
         e.contains("axes.bandpass = \"boxcar\": unknown value; allowed: one of gaussian, tophat"),
         "{e}"
     );
-    let e = err(&ISSUE_EXAMPLE.replace("seed = 42", "seed = 42\ncolour = 1"));
+    let e = err(&EXAMPLE_SPEC.replace("seed = 42", "seed = 42\ncolour = 1"));
     assert!(e.contains("t.toml:4:1: colour"), "{e}");
     assert!(e.contains("unknown key"), "{e}");
-    let e = err(&ISSUE_EXAMPLE.replace("n_subbands = [1, 2, 5]", "n_subbands = [1, 2.5]"));
+    let e = err(&EXAMPLE_SPEC.replace("n_subbands = [1, 2, 5]", "n_subbands = [1, 2.5]"));
     assert!(
         e.contains("axes.n_subbands = 2.5: expected an integer, got float"),
         "{e}"
@@ -197,26 +200,25 @@ fn unknown_key_and_wrong_type() {
 
 #[test]
 fn structural_errors() {
-    let e =
-        err(&ISSUE_EXAMPLE.replace("n_samples_factor = [4, 6]", "n_samples_factor = [4, 6, 8]"));
+    let e = err(&EXAMPLE_SPEC.replace("n_samples_factor = [4, 6]", "n_samples_factor = [4, 6, 8]"));
     assert!(e.contains("zip[0].n_samples_factor"), "{e}");
     assert!(e.contains("has 3 values but n_phases has 2"), "{e}");
-    let e = err(&ISSUE_EXAMPLE.replace("n_maps = 50", "n_maps = 50\nbandwidth = 0.2"));
+    let e = err(&EXAMPLE_SPEC.replace("n_maps = 50", "n_maps = 50\nbandwidth = 0.2"));
     assert!(e.contains("already set by"), "{e}");
-    let e = err(&ISSUE_EXAMPLE.replace("n_maps = 50", "n_maps = [50]"));
+    let e = err(&EXAMPLE_SPEC.replace("n_maps = 50", "n_maps = [50]"));
     assert!(e.contains("fixed values are scalars"), "{e}");
-    let e = err(&ISSUE_EXAMPLE.replace("[20, 300, 15]", "[20, 300]"));
+    let e = err(&EXAMPLE_SPEC.replace("[20, 300, 15]", "[20, 300]"));
     assert!(e.contains("linspace takes [start, stop, n]"), "{e}");
-    let e = err(&ISSUE_EXAMPLE.replace("{ linspace = [7, 20, 3] }", "{ linspace = [7, 20, 3.5] }"));
+    let e = err(&EXAMPLE_SPEC.replace("{ linspace = [7, 20, 3] }", "{ linspace = [7, 20, 3.5] }"));
     assert!(e.contains("axes.fwhm_deg"), "{e}");
-    let e = err(&ISSUE_EXAMPLE.replace("[1, 2, 5]", "{ linspace = [1, 2, 3] }"));
+    let e = err(&EXAMPLE_SPEC.replace("[1, 2, 5]", "{ linspace = [1, 2, 3] }"));
     assert!(e.contains("not an integer"), "{e}");
-    let e = err(&ISSUE_EXAMPLE.replace("\"mc\"]", "\"mcmc\"]"));
+    let e = err(&EXAMPLE_SPEC.replace("\"mc\"]", "\"mcmc\"]"));
     assert!(e.contains("unknown stage"), "{e}");
     let e = err("name = \"x\"\nell = [100]\n[mc]\nwhere = { bandwidth = 0.2 }\n");
     assert!(e.contains("\"mc\" is not in stages"), "{e}");
     let e = err(&format!(
-        "{ISSUE_EXAMPLE}\n[mc]\nwhere = {{ bandwidth = [0.25] }}\n"
+        "{EXAMPLE_SPEC}\n[mc]\nwhere = {{ bandwidth = [0.25] }}\n"
     ));
     assert!(
         e.contains("mc.where.bandwidth = [0.25]: matches no point"),
@@ -228,10 +230,10 @@ fn structural_errors() {
     let e = err("ell = [100]\n");
     assert!(e.contains("name: missing"), "{e}");
     // All problems are reported, not just the first.
-    let two = ISSUE_EXAMPLE
+    let two = EXAMPLE_SPEC
         .replace("n_horns = 16", "n_horns = 15")
         .replace("[0.1, 0.2, 0.3]", "[0.1, 0.2, -1]");
-    assert_eq!(Spec::parse(&two, "t.toml").unwrap_err().0.len(), 2);
+    assert_eq!(parse_spec(&two, "t.toml").unwrap_err().0.len(), 2);
 }
 
 #[test]
@@ -248,7 +250,7 @@ where = { phase_law = "constant", n_subbands = 1 }
 [[mc]]
 where = { phase_law = ["linear"], n_subbands = [1, 5] }
 "#;
-    let spec = Spec::parse(text, "t.toml").unwrap();
+    let spec = parse_spec(text, "t.toml").unwrap();
     assert_eq!(spec.mc_where.len(), 2);
     let e = bbi_sweep::estimate(&spec, None);
     assert_eq!((e.n_points, e.n_mc_points), (6, 3));
@@ -270,7 +272,7 @@ fn the_documented_example_parses() {
         .split("```")
         .next()
         .unwrap();
-    let spec = Spec::parse(block, "docs/sweeps.md").unwrap();
+    let spec = parse_spec(block, "docs/sweeps.md").unwrap();
     assert_eq!(spec.n_points(), 3 * 3 * 3 * 2);
     let e = bbi_sweep::estimate(&spec, None);
     // bandwidth 0.2 at ν0 = 90 (3 FWHM × 2 zip rows) + bandwidth 0.3 at 30 and 270 GHz.
@@ -283,7 +285,7 @@ fn shipped_sweeps_parse() {
     for name in ["smoke", "default", "paper"] {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join(format!("../../sweeps/{name}.toml"));
-        let spec = Spec::load(&path).unwrap();
+        let spec = load_spec(&path).unwrap();
         assert_eq!(spec.name, name);
         bbi_sweep::validate_points(&spec, None).unwrap();
     }

@@ -5,6 +5,10 @@ use std::fmt;
 
 use serde::{Deserialize, Serialize};
 
+use crate::choices::{
+    BandShape, Choice, KernelKind, PhaseScheme, ReconstructionChoice, ShifterLaw,
+};
+
 /// A parameter's value type.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
@@ -33,34 +37,37 @@ pub enum Value {
 }
 
 impl Value {
-    /// The value as a float (integers convert; names and booleans give NaN).
-    pub fn as_f64(&self) -> f64 {
+    /// The value as a float (integers convert; `None` for names and booleans).
+    pub fn as_f64(&self) -> Option<f64> {
         match self {
-            Self::Float(x) => *x,
-            Self::Int(i) => *i as f64,
-            Self::Bool(_) | Self::Str(_) => f64::NAN,
+            Self::Float(x) => Some(*x),
+            Self::Int(i) => Some(*i as f64),
+            Self::Bool(_) | Self::Str(_) => None,
         }
     }
 
-    /// The value as an integer (0 for other kinds; the registry guarantees the kind).
-    pub fn as_i64(&self) -> i64 {
+    /// The value as an integer (`None` for other kinds).
+    pub fn as_i64(&self) -> Option<i64> {
         match self {
-            Self::Int(i) => *i,
-            _ => 0,
+            Self::Int(i) => Some(*i),
+            _ => None,
         }
     }
 
-    /// The value as a name ("" for other kinds).
-    pub fn as_str(&self) -> &str {
+    /// The value as a name (`None` for other kinds).
+    pub fn as_str(&self) -> Option<&str> {
         match self {
-            Self::Str(s) => s,
-            _ => "",
+            Self::Str(s) => Some(s),
+            _ => None,
         }
     }
 
-    /// The value as a boolean (false for other kinds).
-    pub fn as_bool(&self) -> bool {
-        matches!(self, Self::Bool(true))
+    /// The value as a boolean (`None` for other kinds).
+    pub fn as_bool(&self) -> Option<bool> {
+        match self {
+            Self::Bool(b) => Some(*b),
+            _ => None,
+        }
     }
 
     /// Equality used by `where` filters and duplicate checks: floats within a relative
@@ -68,7 +75,10 @@ impl Value {
     pub fn matches(&self, other: &Self) -> bool {
         match (self, other) {
             (Self::Float(_) | Self::Int(_), Self::Float(_) | Self::Int(_)) => {
-                let (a, b) = (self.as_f64(), other.as_f64());
+                let (a, b) = (
+                    self.as_f64().unwrap_or(f64::NAN),
+                    other.as_f64().unwrap_or(f64::NAN),
+                );
                 (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1e-300)
             }
             _ => self == other,
@@ -134,7 +144,7 @@ impl Allowed {
                 },
                 _,
             ) => {
-                let x = v.as_f64();
+                let x = v.as_f64().unwrap_or(f64::NAN);
                 x.is_finite()
                     && (if open_lo { x > lo } else { x >= lo })
                     && (if open_hi { x < hi } else { x <= hi })
@@ -280,8 +290,8 @@ pub static PARAMS: &[ParamDef] = &[
     ParamDef {
         name: "bandpass",
         kind: Kind::Str,
-        default: DefaultValue::S("gaussian"),
-        allowed: Allowed::Choice(&["gaussian", "tophat"]),
+        default: DefaultValue::S(BandShape::Gaussian.name()),
+        allowed: Allowed::Choice(BandShape::NAMES),
         unit: "",
         stage: Stage::Analytic,
         doc: "band shape",
@@ -334,8 +344,8 @@ pub static PARAMS: &[ParamDef] = &[
     ParamDef {
         name: "phase_law",
         kind: Kind::Str,
-        default: DefaultValue::S("constant"),
-        allowed: Allowed::Choice(&["constant", "linear"]),
+        default: DefaultValue::S(ShifterLaw::Constant.name()),
+        allowed: Allowed::Choice(ShifterLaw::NAMES),
         unit: "",
         stage: Stage::Mc,
         doc: "phase-shifter law ΔΦ(ν): constant (achromatic) or linear (delay line)",
@@ -343,8 +353,8 @@ pub static PARAMS: &[ParamDef] = &[
     ParamDef {
         name: "kernel_model",
         kind: Kind::Str,
-        default: DefaultValue::S("approximate"),
-        allowed: Allowed::Choice(&["approximate", "refined"]),
+        default: DefaultValue::S(KernelKind::Approximate.name()),
+        allowed: Allowed::Choice(KernelKind::NAMES),
         unit: "",
         stage: Stage::Analytic,
         doc: "kernel of the derived ℓ quantities: approximate β̃ or refined β̃^T (§1.5)",
@@ -379,8 +389,8 @@ pub static PARAMS: &[ParamDef] = &[
     ParamDef {
         name: "phase_scheme",
         kind: Kind::Str,
-        default: DefaultValue::S("coherent"),
-        allowed: Allowed::Choice(&["coherent", "affine", "random"]),
+        default: DefaultValue::S(PhaseScheme::Coherent.name()),
+        allowed: Allowed::Choice(PhaseScheme::NAMES),
         unit: "",
         stage: Stage::Mc,
         doc: "phase sequences: idealized coherent classes, physical affine, or random",
@@ -397,8 +407,8 @@ pub static PARAMS: &[ParamDef] = &[
     ParamDef {
         name: "reconstruction",
         kind: Kind::Str,
-        default: DefaultValue::S("auto"),
-        allowed: Allowed::Choice(&["auto", "monochromatic", "extended", "full"]),
+        default: DefaultValue::S(ReconstructionChoice::Auto.name()),
+        allowed: Allowed::Choice(ReconstructionChoice::NAMES),
         unit: "",
         stage: Stage::Mc,
         doc: "design matrix; auto = monochromatic for one sub-band or the constant law, extended otherwise",
@@ -471,6 +481,18 @@ pub static PARAMS: &[ParamDef] = &[
     },
 ];
 
+impl P {
+    /// The parameter's registry entry.
+    pub fn def(self) -> &'static ParamDef {
+        &PARAMS[self as usize]
+    }
+
+    /// The parameter's name (its column in `points.parquet`).
+    pub fn name(self) -> &'static str {
+        self.def().name
+    }
+}
+
 /// The registry entry of a parameter name.
 pub fn param_index(name: &str) -> Option<usize> {
     PARAMS.iter().position(|p| p.name == name)
@@ -479,6 +501,121 @@ pub fn param_index(name: &str) -> Option<usize> {
 /// The parameter names, for error messages.
 pub fn param_names() -> Vec<&'static str> {
     PARAMS.iter().map(|p| p.name).collect()
+}
+
+/// The values of every registry parameter, indexed by [`P`]: one design point, or the
+/// configuration of `bbi eval`/`bbi mc` (the registry defaults with the flags applied).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ParamSet(Vec<Value>);
+
+impl ParamSet {
+    /// Every parameter at its registry default.
+    pub fn defaults() -> Self {
+        Self(PARAMS.iter().map(|p| p.default.value()).collect())
+    }
+
+    /// Values in registry order; they must be of the registry's kinds.
+    ///
+    /// # Panics
+    /// When the count or a kind does not match the registry (a programming error: specs
+    /// and flags are checked before they become values).
+    pub fn from_values(values: Vec<Value>) -> Self {
+        assert_eq!(
+            values.len(),
+            PARAMS.len(),
+            "one value per registry parameter"
+        );
+        for (def, v) in PARAMS.iter().zip(&values) {
+            assert!(
+                def.kind.holds(v),
+                "{} = {v} is not a {:?}",
+                def.name,
+                def.kind
+            );
+        }
+        Self(values)
+    }
+
+    /// The values, in registry order.
+    pub fn values(&self) -> &[Value] {
+        &self.0
+    }
+
+    /// One value.
+    pub fn get(&self, p: P) -> &Value {
+        &self.0[p as usize]
+    }
+
+    /// Sets one value after checking it against the registry's kind and allowed range.
+    pub fn set(&mut self, p: P, value: Value) -> Result<(), String> {
+        let def = &PARAMS[p as usize];
+        let value = def.kind.coerce(value);
+        if !def.kind.holds(&value) || !def.allowed.contains(&value) {
+            return Err(format!(
+                "invalid {} = {value}: allowed {} ({})",
+                def.name, def.allowed, def.doc
+            ));
+        }
+        self.0[p as usize] = value;
+        Ok(())
+    }
+
+    /// A float parameter.
+    pub fn f(&self, p: P) -> f64 {
+        self.get(p).as_f64().unwrap_or_else(|| kind_bug(p))
+    }
+
+    /// An integer parameter.
+    pub fn i(&self, p: P) -> i64 {
+        self.get(p).as_i64().unwrap_or_else(|| kind_bug(p))
+    }
+
+    /// A count parameter (a non-negative integer).
+    pub fn count(&self, p: P) -> usize {
+        usize::try_from(self.i(p)).unwrap_or_else(|_| kind_bug(p))
+    }
+
+    /// A boolean parameter.
+    pub fn flag(&self, p: P) -> bool {
+        self.get(p).as_bool().unwrap_or_else(|| kind_bug(p))
+    }
+
+    /// A named parameter as its enum.
+    pub fn choice<C: Choice>(&self, p: P) -> C {
+        self.get(p)
+            .as_str()
+            .and_then(C::from_name)
+            .unwrap_or_else(|| kind_bug(p))
+    }
+}
+
+fn kind_bug(p: P) -> ! {
+    let def = &PARAMS[p as usize];
+    panic!(
+        "parameter {} does not hold a valid {:?}",
+        def.name, def.kind
+    )
+}
+
+impl Kind {
+    /// Whether `v` is of this kind (an integer is a float).
+    pub fn holds(self, v: &Value) -> bool {
+        matches!(
+            (self, v),
+            (Self::Float, Value::Float(_) | Value::Int(_))
+                | (Self::Int, Value::Int(_))
+                | (Self::Str, Value::Str(_))
+                | (Self::Bool, Value::Bool(_))
+        )
+    }
+
+    /// `v` converted to this kind where that loses nothing (an integer for a float).
+    pub fn coerce(self, v: Value) -> Value {
+        match (self, v) {
+            (Self::Float, Value::Int(i)) => Value::Float(i as f64),
+            (_, v) => v,
+        }
+    }
 }
 
 #[cfg(test)]

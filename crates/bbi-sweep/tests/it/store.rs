@@ -5,15 +5,17 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use bbi_sweep::schema::{Table, col};
+use bbi_results::schema::{Table, col};
+use bbi_results::{Manifest, Provenance, RunRecord, Shard, Spec};
+use bbi_sweep::ArrowSchema as _;
 use bbi_sweep::{
-    Invocation, Manifest, Observer, Provenance, RunOptions, RunRecord, RunSummary, Shard, Spec,
-    SweepError, merge, run_sweep, table_fingerprint, validate_points,
+    Invocation, Observer, RunOptions, RunSummary, SweepError, load_spec, merge, parse_spec,
+    run_sweep, table_fingerprint, validate_points,
 };
 
 fn smoke() -> Spec {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../sweeps/smoke.toml");
-    Spec::load(&path).unwrap()
+    load_spec(&path).unwrap()
 }
 
 fn tmp(name: &str) -> PathBuf {
@@ -291,7 +293,7 @@ fn shards_merge_to_the_single_run() {
 fn failed_points_are_recorded_and_the_rest_go_on() {
     // N_φ = 2 leaves only 0 and π phase differences: the sine columns vanish and the
     // design matrix is singular; N_φ = 6 works.
-    let spec = Spec::parse(
+    let spec = parse_spec(
         r#"
 name = "fail"
 stages = ["analytic", "mc"]
@@ -360,7 +362,7 @@ n_phases = [2, 6]
 
 #[test]
 fn physics_errors_are_reported_against_the_spec_before_any_work() {
-    let spec = Spec::parse(
+    let spec = parse_spec(
         "name = \"x\"\nstages = [\"mc\"]\n[fixed]\nn_horns = 16\nphase_scheme = \"affine\"\n[axes]\nn_phases = [12, 4]\n",
         "bad.toml",
     )
@@ -502,7 +504,7 @@ fn docs_schema_md_lists_the_sweep_json_keys() {
 
 /// Two analytic points: quick to run in many folders.
 fn two_points() -> Spec {
-    Spec::parse(
+    parse_spec(
         "name = \"two\"\nstages = [\"analytic\"]\nell = [100, 200]\n[axes]\nbandwidth = [0.1, 0.25]\n",
         "two.toml",
     )

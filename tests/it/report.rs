@@ -3,8 +3,7 @@
 
 use std::path::Path;
 
-mod common;
-use common::{SMOKE, bbi, path_str, run_ok, scratch, text};
+use crate::support::{SMOKE, bbi, path_str, run_ok, scratch, text};
 
 /// The report's context without what differs between runs: the generation time and the
 /// provenance section (folder names, wall times).

@@ -3,17 +3,16 @@
 //! tables from outside with Python (pyarrow, polars or DuckDB).
 
 // Skips must be visible in a plain `cargo test`.
-#![allow(clippy::print_stderr)]
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use bbi_sweep::schema::{Table, col};
-use bbi_sweep::{Manifest, RunRecord, shell_join, table_fingerprint};
+use bbi_results::schema::{Table, col};
+use bbi_results::{Manifest, RunRecord, shell_join};
+use bbi_sweep::table_fingerprint;
 
-mod common;
-use common::{SMOKE, bbi, command, path_str, run_ok, scratch, text};
+use crate::support::{SMOKE, bbi, command, path_str, run_ok, scratch, text};
 
 /// Writes `file` with `contents` into `dir`; returns the file's path.
 fn spec_file(dir: &Path, file: &str, contents: &str) -> PathBuf {
@@ -412,7 +411,7 @@ fn git_sha_is_the_commit_the_binary_was_built_from() {
     let dir = scratch("git-sha");
     let built = dir.join("built");
     // No git at run time (empty PATH, outside the checkout): the commit is still known.
-    let o = Command::new(common::BBI)
+    let o = Command::new(crate::support::BBI)
         .args(["sweep", SMOKE, "--shard", "40/64", "--quiet", "--out"])
         .arg(&built)
         .env_remove("BBI_GIT_SHA")

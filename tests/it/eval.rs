@@ -4,8 +4,6 @@ use std::process::Output;
 
 use serde_json::Value;
 
-mod common;
-
 const FIELDS: [&str; 8] = [
     "ell",
     "n_subbands",
@@ -19,12 +17,12 @@ const FIELDS: [&str; 8] = [
 
 /// Runs `bbi eval` with `args`.
 fn bbi(args: &[&str]) -> Output {
-    common::bbi(&[&["eval"], args].concat())
+    crate::support::bbi(&[&["eval"], args].concat())
 }
 
 /// The records of `bbi eval args --format json`.
 fn json_records(args: &[&str]) -> Vec<Value> {
-    let out = common::run_ok(&[&["eval"], args, &["--format", "json"]].concat());
+    let out = crate::support::run_ok(&[&["eval"], args, &["--format", "json"]].concat());
     let value: Value = serde_json::from_slice(&out.stdout).expect("valid JSON");
     value.as_array().expect("a JSON array").clone()
 }

@@ -1,12 +1,10 @@
-//! The sweep spec that issue 4 says users will write (`tests/data/issue-example.toml`)
-//! validates as a whole, Monte-Carlo stage included: every point of the grid, also the
+//! The example sweep spec of a first study (`tests/data/example-spec.toml`: the shape
+//! users are expected to write) validates as a whole, Monte-Carlo stage included: every point of the grid, also the
 //! constant law with several sub-bands (reconstructed with the monochromatic matrix).
 
-mod common;
+use crate::support::{run_ok, text};
 
-use common::{run_ok, text};
-
-const EXAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/issue-example.toml");
+const EXAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/example-spec.toml");
 
 #[test]
 fn issue_example_spec_validates_every_point() {

@@ -16,8 +16,7 @@ use std::time::{Duration, Instant};
 
 use parquet::file::reader::{FileReader, SerializedFileReader};
 
-mod common;
-use common::{BBI, SMOKE, bbi, command, path_str, run_ok, scratch, text};
+use crate::support::{BBI, SMOKE, bbi, command, path_str, run_ok, scratch, text};
 
 /// Bound on the wait for one submission (4 debug-build shards on 2 CPUs, then merge and
 /// report; Slurm checks dependencies every few seconds).

@@ -6,12 +6,11 @@ use std::process::Output;
 use bbi_sim::McConfig;
 use serde_json::Value;
 
-mod common;
-use common::{path_str, run_ok, scratch};
+use crate::support::{path_str, run_ok, scratch};
 
 /// Runs `bbi mc` with `args`.
 fn bbi(args: &[&str]) -> Output {
-    common::bbi(&[&["mc"], args].concat())
+    crate::support::bbi(&[&["mc"], args].concat())
 }
 
 /// The JSON summary of `bbi mc args --format json`, checked to be one line.
@@ -282,18 +281,24 @@ fn usage_error(args: &[&str], flag: &str) -> String {
 
 #[test]
 fn non_finite_values_are_rejected_as_such() {
-    for (args, flag) in [
-        (&["--nu0-ghz", "inf"][..], "--nu0-ghz"),
-        (&["--fwhm-deg", "inf"][..], "--fwhm-deg"),
-        (&["--bandwidth", "NaN"][..], "--bandwidth"),
-        (&["--n-samples-factor", "inf"][..], "--n-samples-factor"),
+    // The registry's limits, the same as a sweep spec's, name the allowed range.
+    for (args, flag, allowed) in [
+        (&["--nu0-ghz", "inf"][..], "--nu0-ghz", "(0, 10000]"),
+        (&["--fwhm-deg", "inf"][..], "--fwhm-deg", "(0, 180)"),
+        (&["--bandwidth", "NaN"][..], "--bandwidth", "(0, 2)"),
+        (
+            &["--n-samples-factor", "inf"][..],
+            "--n-samples-factor",
+            "[1, 1000]",
+        ),
         (
             &["--horn-spacing-lambda", "inf"][..],
             "--horn-spacing-lambda",
+            "(0, 1000]",
         ),
     ] {
         let err = usage_error(args, flag);
-        assert!(err.contains("must be finite and > 0"), "{err}");
+        assert!(err.contains(&format!("allowed {allowed}")), "{err}");
     }
 }
 
@@ -332,7 +337,11 @@ fn sample_time_needs_photon_noise() {
 fn too_few_frequency_nodes_are_rejected_with_the_reason() {
     for n in ["1", "3"] {
         let err = usage_error(&["--n-maps", "1", "--n-freq", n], "--n-freq");
-        assert!(err.contains("at least 4 nodes"), "{err}");
+        assert!(err.contains("allowed integers in [4, 4096]"), "{err}");
+        assert!(
+            err.contains("frequency nodes of the MC band integral"),
+            "{err}"
+        );
     }
     assert_eq!(
         json(&["--n-maps", "1", "--n-freq", "4"])["config"]["n_freq"],

@@ -1,10 +1,5 @@
-//! Helpers shared by the end-to-end tests of the `bbi` binary (`tests/*.rs`): running it,
-//! reading its output, and per-test scratch folders.
-
-// Each test file compiles its own copy of this module and uses only some of the helpers
-// (`eval` and `mc` need no scratch folders or smoke spec): what one file leaves unused is
-// used by another, not dead.
-#![allow(dead_code)]
+//! Helpers shared by the end-to-end tests of the `bbi` binary: running it, reading its
+//! output, and per-test scratch folders.
 
 use std::ops::Deref;
 use std::path::{Path, PathBuf};
@@ -53,12 +48,13 @@ pub fn path_str(path: &Path) -> &str {
 
 /// A fresh, empty folder `bbi-e2e-<test file>-<name>-<pid>` in the system's temporary
 /// folder: `name` tells the tests of one file apart, the process id concurrent runs.
+#[track_caller]
 pub fn scratch(name: &str) -> Scratch {
-    let dir = std::env::temp_dir().join(format!(
-        "bbi-e2e-{}-{name}-{}",
-        env!("CARGO_CRATE_NAME"),
-        std::process::id()
-    ));
+    // The calling test module's file names the folder, so that modules may reuse names.
+    let module = Path::new(std::panic::Location::caller().file())
+        .file_stem()
+        .map_or_else(String::new, |s| s.to_string_lossy().into_owned());
+    let dir = std::env::temp_dir().join(format!("bbi-e2e-{module}-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap_or_else(|e| panic!("creating {}: {e}", dir.display()));
     Scratch(dir)

@@ -1,0 +1,47 @@
+//! Argument types shared by several subcommands.
+
+use bbi_results::Choice;
+use clap::builder::{PossibleValuesParser, TypedValueParser as _, ValueParser};
+
+/// Output format of `bbi eval` and `bbi mc`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Format {
+    /// Aligned text for people.
+    Table,
+    /// JSON.
+    Json,
+    /// Comma-separated values with a header line.
+    Csv,
+}
+
+/// Beam size versus frequency.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum BeamScaling {
+    /// Ω fixed.
+    None,
+    /// Diffraction-limited horns: Ω_ν = Ω(ν0/ν)².
+    Diffraction,
+}
+
+impl BeamScaling {
+    /// The flag value of the registry's `beam_frequency_scaling`.
+    pub fn of(frequency_scaling: bool) -> Self {
+        if frequency_scaling {
+            Self::Diffraction
+        } else {
+            Self::None
+        }
+    }
+
+    /// Whether the beam scales with frequency.
+    pub fn scales(self) -> bool {
+        self == Self::Diffraction
+    }
+}
+
+/// A value parser accepting the registry's names of a text parameter.
+pub fn choice<C: Choice + Send + Sync + Clone>() -> ValueParser {
+    PossibleValuesParser::new(C::NAMES)
+        .map(|name| C::from_name(&name).expect("clap checked the name"))
+        .into()
+}

@@ -1,0 +1,14 @@
+//! End-to-end tests of the `bbi` binary, one module per subcommand; one test binary, so
+//! the tree is linked once.
+#![allow(
+    clippy::print_stderr,
+    reason = "skipped external tools are reported on the real stderr"
+)]
+
+mod eval;
+mod example_spec;
+mod mc;
+mod report;
+mod slurm;
+mod support;
+mod sweep;
