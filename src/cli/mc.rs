@@ -17,30 +17,8 @@ use super::args::{BeamScaling, Format, choice};
 use super::eval::bandpass_arg;
 use super::usage;
 
-/// Shown by `bbi mc --help`: what the output fields mean and the conventions.
-const FIELDS_AND_CONVENTIONS: &str = "\
-Output (table: a `#` header echoing the configuration, then one field per line; json: one
-object with the fields at the top level, `reconstruction` and a `config` object echoing
-seed, n_horns, horn_spacing_lambda, fwhm_deg, beam_scaling, nu0_ghz, bandwidth, bandpass,
-phase_law, phase_range_turns, phase_scheme, n_subbands, reconstruction (the one used),
-n_phases, n_maps, n_freq, net_uk_sqrt_s, sample_time_s, auto_terms, uv_step, cl_file):
-  leakage           I → polarization leakage on the unpolarized version of each sky
-                    (Q = U = V = 0): rms over maps and classes of √(|V̂_Q|² + |V̂_U|²)
-                    over rms |V_I|, band-integrated (0 for an exact reconstruction; the
-                    rms over the set {V̂_Q, V̂_U} is leakage/√2)
-  condition_number  ratio of the extreme singular values of the design matrix
-  n_unknowns        columns of the design matrix: 8 N_≠ (monochromatic),
-                    (2 n_vsb + 6) N_≠ (extended), 8 n_vsb N_≠ (full), +3 with auto terms
-  n_samples         bolometer samples N_d
-  rel_err_tt/ee/bb  mean |Ĉ_ℓ/C_ℓ − 1| over the ℓ bins (0 for a spectrum with no input)
-  rel_err_expected  1/√N_maps, the sample-variance scale of one class's estimate (bins
-                    average several classes, so rel_err_* sit below it when unbiased)
-  pol_power_bias    Σ|V̂_Q|² + |V̂_U|² / Σ|V_Q|² + |V_U|² on the CMB skies (1 = unbiased)
-  vis_rel_err_i     rms(V̂_I − V_I)/rms(V_I) on the CMB skies, noise-free part
-  vis_rel_err_pol   the same for (V_Q, V_U)
-  sigma_vis_uk_sr   noise rms of one reconstructed visibility component (mean over the
-                    ReV_I unknowns), in μK·sr; 0 when noise-free
-  elapsed_s         wall time in s
+/// Shown by `bbi mc --help` after the output fields ([`fields_help`]).
+const CONVENTIONS: &str = "\
 With --spectra also the binned spectra rows (the mc_spectra.parquet columns; C_ℓ in μK²).
 
 Conventions (docs/conventions.md):
@@ -56,11 +34,41 @@ Example:
   bbi mc --n-horns 16 --fwhm-deg 15 --nu0-ghz 90 --bandwidth 0.2 --phase-law linear \\
          --n-subbands 5 --n-phases 15 --n-maps 100 --seed 1 --format json";
 
+/// What `bbi mc --help` shows after the options: the output fields, from the one
+/// declaration of the Monte-Carlo scalars, then [`CONVENTIONS`].
+fn fields_help() -> String {
+    let mut out = String::from(
+        "Output (table: a `#` header echoing the configuration, then one field per line; \
+         json: one object with the fields at the top level, `reconstruction` and a `config` \
+         object echoing the configuration; csv: a header line and a value line):\n",
+    );
+    for scalar in McScalar::ALL {
+        field_line(&mut out, scalar.name(), scalar.doc());
+    }
+    field_line(&mut out, "elapsed_s", "wall time in s");
+    out + CONVENTIONS
+}
+
+/// `  name  text`, the text wrapped under itself within 90 columns.
+fn field_line(out: &mut String, name: &str, text: &str) {
+    const INDENT: usize = 20;
+    let mut line = format!("  {name:<18}");
+    for word in text.split_whitespace() {
+        if line.chars().count() + 1 + word.chars().count() > 90 && line.trim().len() > name.len() {
+            let _ = writeln!(out, "{}", line.trim_end());
+            line = " ".repeat(INDENT);
+        }
+        line.push_str(word);
+        line.push(' ');
+    }
+    let _ = writeln!(out, "{}", line.trim_end());
+}
+
 /// Monte-Carlo simulation of one configuration (paper §5): CMB skies → visibilities over
 /// the band → phase-modulated bolometer samples → least-squares reconstruction → C_ℓ
-/// (see [`FIELDS_AND_CONVENTIONS`]).
+/// (see [`fields_help`]).
 #[derive(Debug, clap::Args)]
-#[command(after_long_help = FIELDS_AND_CONVENTIONS)]
+#[command(after_long_help = fields_help())]
 pub struct Args {
     /// Number of horns N_h, a square n² (n ≥ 2).
     #[arg(long, value_name = "N", default_value_t = McConfig::default().n_horns)]

@@ -72,3 +72,86 @@ impl Cli {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use bbi_results::{P, PARAMS, ParamSet, param_index};
+    use clap::CommandFactory as _;
+
+    use super::Cli;
+
+    /// The registry parameter a flag sets, if any.
+    fn parameter(long: &str) -> Option<P> {
+        let name = match long {
+            "beam-scaling" => "beam_frequency_scaling",
+            other => &other.replace('-', "_"),
+        };
+        param_index(name).map(|i| P::ALL[i])
+    }
+
+    /// (flag, registry parameter, the flag's shown default) of a subcommand.
+    fn registry_flags(subcommand: &str) -> Vec<(String, P, Option<String>)> {
+        let cli = Cli::command();
+        let cmd = cli.find_subcommand(subcommand).expect("subcommand");
+        cmd.get_arguments()
+            .filter_map(|arg| {
+                let long = arg.get_long()?;
+                let p = parameter(long)?;
+                let default = arg
+                    .get_default_values()
+                    .first()
+                    .map(|v| v.to_string_lossy().into_owned());
+                let shown = default.or_else(|| {
+                    let help = arg.get_help()?.to_string();
+                    let start = help.find("[default: ")? + "[default: ".len();
+                    Some(help[start..start + help[start..].find(']')?].to_owned())
+                });
+                Some((long.to_owned(), p, shown))
+            })
+            .collect()
+    }
+
+    /// The registry default as a flag shows it.
+    fn registry_default(p: P) -> String {
+        let d = ParamSet::defaults();
+        match p {
+            P::BeamFrequencyScaling => if d.flag(p) { "diffraction" } else { "none" }.to_owned(),
+            _ => d.get(p).to_string(),
+        }
+    }
+
+    #[test]
+    fn mc_flags_default_to_the_registry_entry_by_entry() {
+        let flags = registry_flags("mc");
+        let covered: Vec<P> = flags.iter().map(|(_, p, _)| *p).collect();
+        // Every instrument parameter of the registry is a flag of `bbi mc`, except the
+        // analytic-only ones (t_cmb_k, kernel_model: `bbi eval`).
+        for def in PARAMS {
+            let p = P::ALL[param_index(def.name).unwrap()];
+            let analytic_only = matches!(p, P::TCmbK | P::KernelModel);
+            assert_eq!(covered.contains(&p), !analytic_only, "{}", def.name);
+        }
+        for (long, p, shown) in flags {
+            // Photon noise and the automatic sample count have no numeric default to show.
+            if matches!(p, P::NetUkSqrtS | P::AutoTerms) {
+                continue;
+            }
+            assert_eq!(shown, Some(registry_default(p)), "--{long}");
+        }
+    }
+
+    #[test]
+    fn eval_flags_default_to_the_registry() {
+        for (long, p, shown) in registry_flags("eval") {
+            // `bbi eval` defaults to the paper's diffraction-limited refined kernel.
+            if p == P::BeamFrequencyScaling {
+                assert_eq!(shown.as_deref(), Some("diffraction"));
+                continue;
+            }
+            if p == P::Bandwidth {
+                continue; // documented in the flag's help text
+            }
+            assert_eq!(shown, Some(registry_default(p)), "--{long}");
+        }
+    }
+}

@@ -1,11 +1,8 @@
 //! `bbi slurm`: run a sweep as a Slurm job array, then merge the shards and report.
 //!
-//! bbi does no scheduling of its own: it writes two sbatch scripts (pure functions in
-//! `script`), and with `--submit` hands them to `sbatch`. Re-running the command after
+//! bbi does no scheduling of its own: it writes two sbatch scripts (planned by
+//! `bbi_sweep::slurm`), and with `--submit` hands them to `sbatch`. Re-running the command after
 //! some array tasks failed submits only the shards whose folders are not complete.
-
-mod script;
-mod shards;
 
 use std::fmt::Write as _;
 use std::fs;
@@ -15,8 +12,15 @@ use std::process::{Command, ExitCode, Output};
 
 use anyhow::{Context, Result, bail};
 
-use self::script::{Plan, Resources};
-use self::shards::{Submission, SubmissionLog};
+use std::collections::BTreeSet;
+
+use bbi_sweep::SweepError;
+use bbi_sweep::slurm::{
+    Plan, Previous, QueuedJob, Resources, Submission, SubmissionLog, array_script, array_spec,
+    checked_directive_path, checked_mem, checked_partition, checked_time, classify,
+    complete_shards, merge_script, parse_squeue, submit_commands,
+};
+
 use super::usage;
 
 /// `bbi slurm --help` after the options (the one-line summary is the doc of the
@@ -109,7 +113,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
 
     let spec_path = fs::canonicalize(&args.spec)
         .map_err(|e| usage("SPEC", format!("{}: {e}", args.spec.display())))?;
-    let spec = shards::load_spec(&spec_path)?;
+    let spec = bbi_sweep::load_spec(&spec_path).map_err(|e| usage("SPEC", e))?;
     let n_points = spec.n_points();
     if u64::from(shards) > n_points {
         return Err(usage(
@@ -143,12 +147,15 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     // Before looking at the shards: tasks of an earlier submission may still write them.
     let log = if args.submit {
         let log = SubmissionLog::load(&plan.slurm_dir())?;
-        shards::settle_previous(&log, &mut report)?;
+        settle_previous(&log, &mut report)?;
         Some(log)
     } else {
         None
     };
-    let complete = shards::complete_shards(&plan, &spec)?;
+    let complete = complete_shards(&plan, &spec).map_err(|e| match e {
+        SweepError::Conflict(message) => usage("--out", message),
+        other => other.into(),
+    })?;
     plan.indices = (0..shards).filter(|i| !complete.contains(i)).collect();
     report += &shard_summary(&plan, complete.len());
 
@@ -159,9 +166,9 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         // An array script of an earlier submission would now mislead.
         remove_if_present(&plan.array_script_path())?;
     } else {
-        written.push((plan.array_script_path(), script::array_script(&plan)));
+        written.push((plan.array_script_path(), array_script(&plan)));
     }
-    written.push((plan.merge_script_path(), script::merge_script(&plan)));
+    written.push((plan.merge_script_path(), merge_script(&plan)));
     for (path, text) in &written {
         fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
     }
@@ -181,7 +188,7 @@ pub fn run(args: &Args) -> Result<ExitCode> {
                     bbi_results::shell_quote(&plan.merge_script_path().to_string_lossy())
                 )
             } else {
-                script::submit_commands(&plan)
+                submit_commands(&plan)
             }
         );
     }
@@ -212,14 +219,14 @@ fn shard_summary(plan: &Plan, n_complete: usize) -> String {
             "Sweep \"{}\": {} shards, array {}.\n",
             plan.name,
             plan.shards,
-            script::array_spec(&plan.indices, plan.array_parallelism)
+            array_spec(&plan.indices, plan.array_parallelism)
         )
     } else {
         format!(
             "Sweep \"{}\": {n_complete} of {} shards complete; the array reruns shards {}.\n",
             plan.name,
             plan.shards,
-            script::array_spec(&plan.indices, None)
+            array_spec(&plan.indices, None)
         )
     }
 }
@@ -257,7 +264,7 @@ fn submit(plan: &Plan, mut log: SubmissionLog, report: &mut String) -> Result<()
         let _ = writeln!(
             report,
             "array job {id}: shards {} of {}",
-            script::array_spec(&plan.indices, plan.array_parallelism),
+            array_spec(&plan.indices, plan.array_parallelism),
             plan.shards
         );
         let _ = writeln!(
@@ -363,169 +370,78 @@ fn positive(argument: &str, value: u64) -> Result<u32> {
     }
 }
 
-/// Slurm's `--time` as HH:MM:SS or D-HH:MM:SS, positive.
-fn checked_time(text: &str) -> Result<String, String> {
-    let bad = || format!("{text:?} is not a time limit: use HH:MM:SS or D-HH:MM:SS, e.g. 02:30:00");
-    let (days, clock) = match text.split_once('-') {
-        Some((d, c)) => (Some(d), c),
-        None => (None, text),
-    };
-    let days: u64 = match days {
-        Some(d) if !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit()) => {
-            d.parse().map_err(|_| bad())?
-        }
-        Some(_) => return Err(bad()),
-        None => 0,
-    };
-    let fields: Vec<&str> = clock.split(':').collect();
-    let [h, m, s] = fields.as_slice() else {
-        return Err(bad());
-    };
-    let number = |f: &str, digits: std::ops::RangeInclusive<usize>| -> Result<u64, String> {
-        if digits.contains(&f.len()) && f.bytes().all(|b| b.is_ascii_digit()) {
-            f.parse().map_err(|_| bad())
-        } else {
-            Err(bad())
-        }
-    };
-    let max_hour_digits = if days > 0 || text.contains('-') { 2 } else { 6 };
-    let (h, m, s) = (
-        number(h, 1..=max_hour_digits)?,
-        number(m, 2..=2)?,
-        number(s, 2..=2)?,
-    );
-    if m >= 60 || s >= 60 || (text.contains('-') && h >= 24) {
-        return Err(format!(
-            "{text:?}: minutes and seconds must be below 60{}",
-            if text.contains('-') {
-                ", hours below 24 after a day count"
-            } else {
-                ""
-            }
-        ));
+/// Makes sure no job of an earlier submission is still queued: merge jobs whose array
+/// failed are cancelled (they would wait forever); anything else still running is an error.
+pub fn settle_previous(log: &SubmissionLog, report: &mut String) -> Result<()> {
+    let ids: Vec<&str> = log
+        .submissions
+        .iter()
+        .flat_map(|s| {
+            s.array_job
+                .as_deref()
+                .into_iter()
+                .chain([s.merge_job.as_str()])
+        })
+        .collect();
+    if ids.is_empty() {
+        return Ok(());
     }
-    if days == 0 && h == 0 && m == 0 && s == 0 {
-        return Err(format!("{text:?}: the time limit must be positive"));
-    }
-    Ok(text.to_owned())
-}
-
-/// Slurm's `--mem`: a positive integer with an optional K/M/G/T suffix.
-fn checked_mem(text: &str) -> Result<String, String> {
-    let digits = text.trim_end_matches(['K', 'M', 'G', 'T', 'k', 'm', 'g', 't']);
-    let suffix_len = text.len() - digits.len();
-    match digits.parse::<u64>() {
-        Ok(n) if n > 0 && suffix_len <= 1 && digits.bytes().all(|b| b.is_ascii_digit()) => {
-            Ok(text.to_uppercase())
-        }
-        _ => Err(format!(
-            "{text:?} is not a memory size: use a positive integer with an optional K, M, G \
-             or T suffix, e.g. 4G"
-        )),
-    }
-}
-
-/// A partition name (or Slurm's comma-separated list of them).
-fn checked_partition(text: &str) -> Result<String, String> {
-    let ok = !text.is_empty()
-        && text.split(',').all(|p| {
-            !p.is_empty()
-                && p.chars()
-                    .all(|c| c.is_ascii_alphanumeric() || "_.-".contains(c))
-        });
-    if ok {
-        Ok(text.to_owned())
+    let output = run_slurm(
+        "squeue",
+        &[
+            "--noheader".to_owned(),
+            "--format=%i|%T|%r".to_owned(),
+            format!("--jobs={}", ids.join(",")),
+        ],
+    )?;
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    let queued = if output.status.success() {
+        parse_squeue(&String::from_utf8_lossy(&output.stdout))
+    } else if stderr.contains("Invalid job id") {
+        // Every job is finished and purged from the controller.
+        Vec::new()
     } else {
-        Err(format!(
-            "{text:?} is not a partition name: letters, digits, '_', '.', '-' (comma-separated \
-             for several)"
-        ))
-    }
-}
-
-/// `#SBATCH` lines are not shell-quoted and `%` starts a file-name pattern there, so the
-/// log paths under the results folder must be plain.
-fn checked_directive_path(path: &Path) -> Result<(), String> {
-    let text = path.to_str().ok_or_else(|| {
-        format!(
-            "{} is not valid UTF-8; Slurm scripts need a plain path",
-            path.display()
-        )
-    })?;
-    match text
-        .chars()
-        .find(|c| c.is_whitespace() || "%\"'\\$`".contains(*c))
-    {
-        None => Ok(()),
-        Some(c) => Err(format!(
-            "{text:?} contains {c:?}, which #SBATCH --output cannot hold; choose a results \
-             folder without whitespace, quotes, '%', '$', '`' or '\\'"
-        )),
+        bail!("squeue failed ({}): {}", output.status, stderr.trim());
+    };
+    match classify(log, &queued) {
+        Previous::Finished => Ok(()),
+        Previous::CancelStaleMerges(stale) => {
+            let output = run_slurm("scancel", &stale)?;
+            if !output.status.success() {
+                bail!(
+                    "scancel {} failed ({}): {}",
+                    stale.join(" "),
+                    output.status,
+                    String::from_utf8_lossy(&output.stderr).trim()
+                );
+            }
+            let _ = writeln!(
+                report,
+                "cancelled merge job {} of the previous submission: its array did not succeed",
+                stale.join(", ")
+            );
+            Ok(())
+        }
+        Previous::Active(jobs) => {
+            let list: Vec<String> = jobs
+                .iter()
+                .map(|j| format!("{} {}", j.id, j.state))
+                .collect();
+            let bases: BTreeSet<&str> = jobs.iter().map(QueuedJob::base).collect();
+            bail!(
+                "the previous submission is still queued or running ({}); wait until it \
+                 ends (squeue -j {}) or cancel it (scancel {}), then submit again",
+                list.join(", "),
+                bases.iter().copied().collect::<Vec<_>>().join(","),
+                bases.iter().copied().collect::<Vec<_>>().join(" ")
+            )
+        }
     }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn time_limits() {
-        for ok in [
-            "00:00:01",
-            "1:00:00",
-            "48:00:00",
-            "2-12:00:00",
-            "0-00:30:00",
-        ] {
-            assert_eq!(checked_time(ok).as_deref(), Ok(ok), "{ok}");
-        }
-        for bad in [
-            "",
-            "1:00",
-            "01:60:00",
-            "01:00:60",
-            "00:00:00",
-            "1-24:00:00",
-            "x-01:00:00",
-            "-01:00:00",
-            "01:0:00",
-            "1h",
-            "01:00:00:00",
-            "1--01:00:00",
-        ] {
-            assert!(checked_time(bad).is_err(), "{bad:?} accepted");
-        }
-    }
-
-    #[test]
-    fn memory_sizes() {
-        assert_eq!(checked_mem("4G").as_deref(), Ok("4G"));
-        assert_eq!(checked_mem("512").as_deref(), Ok("512"));
-        assert_eq!(checked_mem("2g").as_deref(), Ok("2G"));
-        for bad in ["", "0", "G", "4GB", "-1G", "1.5G", "4 G"] {
-            assert!(checked_mem(bad).is_err(), "{bad:?} accepted");
-        }
-    }
-
-    #[test]
-    fn partitions() {
-        assert!(checked_partition("cpu").is_ok());
-        assert!(checked_partition("cpu,long_q").is_ok());
-        for bad in ["", "a b", "cpu,", "x;rm"] {
-            assert!(checked_partition(bad).is_err(), "{bad:?} accepted");
-        }
-    }
-
-    #[test]
-    fn directive_paths() {
-        assert!(checked_directive_path(Path::new("/scratch/r/smoke-1.2")).is_ok());
-        for bad in ["/a b/r", "/r/100%", "/r/$x", "/r/it's"] {
-            assert!(
-                checked_directive_path(Path::new(bad)).is_err(),
-                "{bad:?} accepted"
-            );
-        }
-    }
 
     #[test]
     fn max_array_size_from_the_config() {

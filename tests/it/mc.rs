@@ -175,7 +175,7 @@ fn help_shows_every_default_from_the_library_and_explains_the_fields() {
     }
     for needle in [
         "leakage",
-        "rel_err_tt/ee/bb  mean |Ĉ_ℓ/C_ℓ − 1| over the ℓ bins",
+        "rel_err_tt        mean |Ĉ_ℓ/C_ℓ − 1| of TT over the ℓ bins",
         "rel_err_expected  1/√N_maps",
         "pol_power_bias",
         "vis_rel_err_i",

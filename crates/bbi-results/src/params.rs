@@ -249,7 +249,10 @@ const fn float(lo: f64, hi: f64, open_lo: bool, open_hi: bool) -> Allowed {
 /// Index of each parameter in [`PARAMS`] (and in a point's value vector).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(usize)]
-#[allow(missing_docs)]
+#[allow(
+    missing_docs,
+    reason = "each variant is its registry entry, documented there"
+)]
 pub enum P {
     Bandwidth,
     Bandpass,
@@ -482,6 +485,32 @@ pub static PARAMS: &[ParamDef] = &[
 ];
 
 impl P {
+    /// Every parameter, in registry order (`P::ALL[i]` is the entry `PARAMS[i]`).
+    pub const ALL: [Self; 22] = [
+        Self::Bandwidth,
+        Self::Bandpass,
+        Self::NSubbands,
+        Self::FwhmDeg,
+        Self::BeamFrequencyScaling,
+        Self::Nu0Ghz,
+        Self::TCmbK,
+        Self::PhaseLaw,
+        Self::KernelModel,
+        Self::NHorns,
+        Self::HornSpacingLambda,
+        Self::PhaseRangeTurns,
+        Self::PhaseScheme,
+        Self::NPhases,
+        Self::Reconstruction,
+        Self::NSamplesFactor,
+        Self::NFreq,
+        Self::NMaps,
+        Self::NetUkSqrtS,
+        Self::SampleTimeS,
+        Self::UvStep,
+        Self::AutoTerms,
+    ];
+
     /// The parameter's registry entry.
     pub fn def(self) -> &'static ParamDef {
         &PARAMS[self as usize]
@@ -630,6 +659,9 @@ mod tests {
         assert_eq!(PARAMS[P::SampleTimeS as usize].name, "sample_time_s");
         assert_eq!(PARAMS[P::AutoTerms as usize].name, "auto_terms");
         assert_eq!(PARAMS.len(), P::AutoTerms as usize + 1);
+        for (i, p) in P::ALL.iter().enumerate() {
+            assert_eq!(*p as usize, i);
+        }
     }
 
     #[test]

@@ -209,6 +209,40 @@ impl McScalar {
         }
     }
 
+    /// Meaning and unit, for `bbi mc --help` and the schema documentation.
+    pub fn doc(self) -> &'static str {
+        match self {
+            Self::Leakage => {
+                "I → polarization leakage on the unpolarized version of each sky (Q = U = V = \
+                 0): rms over maps and classes of √(|V̂_Q|² + |V̂_U|²) over rms |V_I|, \
+                 band-integrated (0 for an exact reconstruction; the rms over the set \
+                 {V̂_Q, V̂_U} is leakage/√2)"
+            }
+            Self::ConditionNumber => "ratio of the extreme singular values of the design matrix",
+            Self::NUnknowns => {
+                "columns of the design matrix: 8 N_≠ (monochromatic), (2 n_vsb + 6) N_≠ \
+                 (extended), 8 n_vsb N_≠ (full), +3 with auto terms"
+            }
+            Self::NSamples => "bolometer samples N_d",
+            Self::RelErrTt => "mean |Ĉ_ℓ/C_ℓ − 1| of TT over the ℓ bins",
+            Self::RelErrEe => "mean |Ĉ_ℓ/C_ℓ − 1| of EE over the ℓ bins",
+            Self::RelErrBb => "mean |Ĉ_ℓ/C_ℓ − 1| of BB over the ℓ bins (0 with no input BB)",
+            Self::RelErrExpected => {
+                "1/√N_maps, the sample-variance scale of one class's estimate (bins average \
+                 several classes, so rel_err_* sit below it when unbiased)"
+            }
+            Self::VisRelErrI => "rms(V̂_I − V_I)/rms(V_I) on the CMB skies, noise-free part",
+            Self::VisRelErrPol => "the same for (V_Q, V_U)",
+            Self::PolPowerBias => {
+                "Σ|V̂_Q|² + |V̂_U|² / Σ|V_Q|² + |V_U|² on the CMB skies (1 = unbiased)"
+            }
+            Self::SigmaVisUkSr => {
+                "noise rms of one reconstructed visibility component (mean over the ReV_I \
+                 unknowns), in μK·sr; 0 when noise-free"
+            }
+        }
+    }
+
     /// Whether the value is a count (Int64) rather than a measurement (Float64).
     pub fn is_count(self) -> bool {
         matches!(self, Self::NUnknowns | Self::NSamples)

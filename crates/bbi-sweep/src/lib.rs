@@ -13,6 +13,7 @@ mod grid;
 mod merge;
 mod point;
 mod runner;
+pub mod slurm;
 mod spec;
 mod store;
 

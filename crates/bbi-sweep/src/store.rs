@@ -208,8 +208,7 @@ fn mc_batch(outcomes: &[PointOutcome]) -> RecordBatch {
 // ---------------------------------------------------------------------------------
 // Part files
 
-/// Folder of completed part directories inside a results folder.
-
+/// A table's Arrow IPC file inside one part folder.
 fn part_file(dir: &Path, table: Table) -> PathBuf {
     dir.join(format!("{}.arrow", table.name()))
 }

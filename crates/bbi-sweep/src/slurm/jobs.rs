@@ -1,30 +1,24 @@
 //! What a re-submission must know: which shards are already complete, and whether the
-//! jobs of the previous submission are finished.
+//! jobs of the previous submission are finished (from `squeue`'s output, which the
+//! command runs).
 
 use std::collections::BTreeSet;
-use std::fmt::Write as _;
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, bail};
+use bbi_results::{Manifest, ResultsDir, Spec};
 use serde::{Deserialize, Serialize};
 
-use super::run_slurm;
-use super::script::Plan;
-use bbi_results::{Manifest, ResultsDir, Spec};
-
-use crate::cli::usage;
-
-/// Reads and validates the spec: a bad spec is a usage error, found before any job runs.
-pub fn load_spec(path: &Path) -> Result<Spec> {
-    bbi_sweep::load_spec(path).map_err(|e| usage("SPEC", e))
-}
+use super::plan::Plan;
+use crate::error::SweepError;
 
 /// Shards whose folder holds every result table. The sweep writes each table under a
 /// temporary name and renames it when the shard is done, so present tables are finished
 /// ones. A folder holding another spec or another split (its `sweep.json`) is an error:
 /// neither `bbi sweep --resume` nor `bbi merge` would accept it.
-pub fn complete_shards(plan: &Plan, spec: &Spec) -> Result<BTreeSet<u32>> {
+///
+/// The conflict is a [`SweepError::Conflict`] about the results folder (`--out`).
+pub fn complete_shards(plan: &Plan, spec: &Spec) -> Result<BTreeSet<u32>, SweepError> {
     let hash = spec.hash();
     let mut complete = BTreeSet::new();
     for i in 0..plan.shards {
@@ -44,15 +38,12 @@ pub fn complete_shards(plan: &Plan, spec: &Spec) -> Result<BTreeSet<u32>> {
             None
         };
         if let Some(problem) = problem {
-            return Err(usage(
-                "--out",
-                format!(
-                    "{} holds {problem}, not shard {expected} of this spec; choose another \
-                     --out, or remove {} to start over",
-                    dir.display(),
-                    plan.shards_dir().display()
-                ),
-            ));
+            return Err(SweepError::Conflict(format!(
+                "{} holds {problem}, not shard {expected} of this spec; choose another \
+                 --out, or remove {} to start over",
+                dir.display(),
+                plan.shards_dir().display()
+            )));
         }
         if ResultsDir::new(&dir).is_complete() {
             complete.insert(i);
@@ -85,25 +76,24 @@ impl SubmissionLog {
     }
 
     /// The log of `slurm_dir`, empty when there is none yet.
-    pub fn load(slurm_dir: &Path) -> Result<Self> {
+    pub fn load(slurm_dir: &Path) -> Result<Self, SweepError> {
         let path = Self::path(slurm_dir);
         match fs::read_to_string(&path) {
-            Ok(text) => serde_json::from_str(&text).with_context(|| {
-                format!("reading {}: not a bbi slurm submission log", path.display())
+            Ok(text) => serde_json::from_str(&text).map_err(|e| {
+                SweepError::format(&path, format!("not a bbi slurm submission log: {e}"))
             }),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(Self::default()),
-            Err(e) => Err(anyhow::Error::new(e).context(format!("reading {}", path.display()))),
+            Err(e) => Err(SweepError::io(&path, e)),
         }
     }
 
     /// Writes the log (to a temporary name, then renamed).
-    pub fn save(&self, slurm_dir: &Path) -> Result<()> {
+    pub fn save(&self, slurm_dir: &Path) -> Result<(), SweepError> {
         let path = Self::path(slurm_dir);
         let tmp = path.with_extension("json.tmp");
-        let text = serde_json::to_string_pretty(self).context("encoding the submission log")?;
-        fs::write(&tmp, text + "\n").with_context(|| format!("writing {}", tmp.display()))?;
-        fs::rename(&tmp, &path)
-            .with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
+        let text = serde_json::to_string_pretty(self).expect("a log always serializes");
+        fs::write(&tmp, text + "\n").map_err(|e| SweepError::io(&tmp, e))?;
+        fs::rename(&tmp, &path).map_err(|e| SweepError::io(&path, e))
     }
 }
 
@@ -121,7 +111,7 @@ pub struct QueuedJob {
 
 impl QueuedJob {
     /// The job id without an array task suffix.
-    fn base(&self) -> &str {
+    pub fn base(&self) -> &str {
         self.id.split('_').next().unwrap_or(&self.id)
     }
 }
@@ -176,75 +166,6 @@ pub fn classify(log: &SubmissionLog, queued: &[QueuedJob]) -> Previous {
         Previous::CancelStaleMerges(mine.iter().map(|j| j.id.clone()).collect())
     } else {
         Previous::Active(mine.into_iter().cloned().collect())
-    }
-}
-
-/// Makes sure no job of an earlier submission is still queued: merge jobs whose array
-/// failed are cancelled (they would wait forever); anything else still running is an error.
-pub fn settle_previous(log: &SubmissionLog, report: &mut String) -> Result<()> {
-    let ids: Vec<&str> = log
-        .submissions
-        .iter()
-        .flat_map(|s| {
-            s.array_job
-                .as_deref()
-                .into_iter()
-                .chain([s.merge_job.as_str()])
-        })
-        .collect();
-    if ids.is_empty() {
-        return Ok(());
-    }
-    let output = run_slurm(
-        "squeue",
-        &[
-            "--noheader".to_owned(),
-            "--format=%i|%T|%r".to_owned(),
-            format!("--jobs={}", ids.join(",")),
-        ],
-    )?;
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    let queued = if output.status.success() {
-        parse_squeue(&String::from_utf8_lossy(&output.stdout))
-    } else if stderr.contains("Invalid job id") {
-        // Every job is finished and purged from the controller.
-        Vec::new()
-    } else {
-        bail!("squeue failed ({}): {}", output.status, stderr.trim());
-    };
-    match classify(log, &queued) {
-        Previous::Finished => Ok(()),
-        Previous::CancelStaleMerges(stale) => {
-            let output = run_slurm("scancel", &stale)?;
-            if !output.status.success() {
-                bail!(
-                    "scancel {} failed ({}): {}",
-                    stale.join(" "),
-                    output.status,
-                    String::from_utf8_lossy(&output.stderr).trim()
-                );
-            }
-            let _ = writeln!(
-                report,
-                "cancelled merge job {} of the previous submission: its array did not succeed",
-                stale.join(", ")
-            );
-            Ok(())
-        }
-        Previous::Active(jobs) => {
-            let list: Vec<String> = jobs
-                .iter()
-                .map(|j| format!("{} {}", j.id, j.state))
-                .collect();
-            let bases: BTreeSet<&str> = jobs.iter().map(QueuedJob::base).collect();
-            bail!(
-                "the previous submission is still queued or running ({}); wait until it \
-                 ends (squeue -j {}) or cancel it (scancel {}), then submit again",
-                list.join(", "),
-                bases.iter().copied().collect::<Vec<_>>().join(","),
-                bases.iter().copied().collect::<Vec<_>>().join(" ")
-            )
-        }
     }
 }
 

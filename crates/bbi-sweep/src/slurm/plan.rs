@@ -30,7 +30,7 @@ pub struct Plan {
     pub array_parallelism: Option<u32>,
 }
 
-/// Slurm resource requests, already validated (see `super::validate`).
+/// Slurm resource requests, already validated (see the `checked_*` functions).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Resources {
     /// `--partition`.
@@ -161,7 +161,7 @@ fn failed_points_are_kept(out: &mut String, command: &str, what: &str) {
 /// --resume`. Seeds come from the spec and each point's parameters, never from Slurm ids.
 ///
 /// A sweep that finished with failed points (exit code 3) succeeds (see
-/// [`failed_points_are_kept`]).
+/// `failed_points_are_kept`).
 pub fn array_script(plan: &Plan) -> String {
     let mut s = String::new();
     header(&mut s, plan, "Slurm job array");
