@@ -86,6 +86,49 @@ fn sorted_unique(mut edges: Vec<f64>) -> Vec<f64> {
     edges
 }
 
+/// s-nodes on [0, s_max] of the pair grid; the row differences of a table are kinks in s.
+fn s_nodes(band: &Bandpass, (lo, hi): (f64, f64), rows: &[f64]) -> Vec<(f64, f64)> {
+    // J(x)J(x') ∝ e^{−s²/4σ²} for a Gaussian: nothing beyond s = 13.5σ.
+    let s_max = band.sigma_x().map_or(hi - lo, |s| (13.5 * s).min(hi - lo));
+    let mut s_edges = vec![0.0];
+    s_edges.extend((0..=GEOMETRIC_LEVELS).map(|k| s_max * 2f64.powi(-k)));
+    if rows.len() <= MAX_ROWS_FOR_KINKS {
+        for (i, a) in rows.iter().enumerate() {
+            s_edges.extend(rows[i + 1..].iter().map(|b| b - a).filter(|&d| d < s_max));
+        }
+    }
+    composite(&sorted_unique(s_edges), NODES)
+}
+
+/// m-panel edges at separation `s`, broken at every kink x_k ± s/2; None where the
+/// column is empty (s beyond the band's m-range).
+fn m_edges(band: &Bandpass, (lo, hi): (f64, f64), rows: &[f64], s: f64) -> Option<Vec<f64>> {
+    let (m_lo, m_hi) = match band.sigma_x() {
+        // J(m + s/2) J(m − s/2) ∝ e^{−(m−1)²/σ²}: ±6σ in m is 10⁻¹⁶.
+        Some(sigma) => (
+            (lo + 0.5 * s).max(1.0 - 6.0 * sigma),
+            (hi - 0.5 * s).min(1.0 + 6.0 * sigma),
+        ),
+        None => (lo + 0.5 * s, hi - 0.5 * s),
+    };
+    if m_hi <= m_lo {
+        return None;
+    }
+    let mut edges = vec![m_lo, m_hi];
+    edges.extend(
+        rows.iter()
+            .flat_map(|&k| [k - 0.5 * s, k + 0.5 * s])
+            .filter(|&m| m > m_lo && m < m_hi),
+    );
+    let edges = sorted_unique(edges);
+    // No kink inside: a smooth range, 4 equal panels.
+    Some(if edges.len() == 2 {
+        uniform_edges(m_lo, m_hi, 4)
+    } else {
+        edges
+    })
+}
+
 /// Pair grid of one instrument and kernel model.
 #[derive(Debug)]
 pub(crate) struct PairGrid {
@@ -106,97 +149,102 @@ impl PairGrid {
     pub(crate) fn new(instrument: &Instrument, model: KernelModel) -> Self {
         let spectral = Spectral::new(instrument, model);
         let band = &instrument.bandpass;
-        let (lo, hi) = band.support(GAUSSIAN_CUT_INTEGRALS);
-        // J(x)J(x') ∝ e^{−s²/4σ²} for a Gaussian: nothing beyond s = 13.5σ.
-        let s_max = band.sigma_x().map_or(hi - lo, |s| (13.5 * s).min(hi - lo));
-        let mut s_edges = vec![0.0];
-        s_edges.extend((0..=GEOMETRIC_LEVELS).map(|k| s_max * 2f64.powi(-k)));
+        let support = band.support(GAUSSIAN_CUT_INTEGRALS);
         let rows = kinks(band);
-        if rows.len() <= MAX_ROWS_FOR_KINKS {
-            for (i, a) in rows.iter().enumerate() {
-                s_edges.extend(rows[i + 1..].iter().map(|b| b - a).filter(|&d| d < s_max));
-            }
-        }
-        let s_nodes = composite(&sorted_unique(s_edges), NODES);
-        let smooth = gauss_legendre(NODES_SMOOTH_M);
-        let between = gauss_legendre(NODES_BETWEEN_KINKS);
-        let mut grid = Self {
-            s: Vec::with_capacity(s_nodes.len()),
-            start: Vec::with_capacity(s_nodes.len() + 1),
-            f: Vec::new(),
-            a: Vec::new(),
-            c: Vec::new(),
-            reduced: None,
-            a_min: f64::INFINITY,
+        let s_nodes = s_nodes(band, support, &rows);
+        let rule = if rows.len() > 2 {
+            gauss_legendre(NODES_BETWEEN_KINKS)
+        } else {
+            gauss_legendre(NODES_SMOOTH_M)
         };
+        let mut grid = Self::with_capacity(s_nodes.len());
         let hermite = band
             .sigma_x()
             .filter(|sigma| 1.0 - 6.5 * sigma > 0.0)
             .map(|sigma| (sigma, gauss_hermite(NODES_HERMITE_M)));
         for &(s, ws) in &s_nodes {
-            if let Some((sigma, rule)) = &hermite {
-                let product = (-s * s / (4.0 * sigma * sigma)).exp() / (2.0 * PI * sigma * sigma);
-                grid.s.push(s);
-                grid.start.push(grid.f.len());
-                for &(t, wt) in rule {
-                    let m = 1.0 + sigma * t;
-                    let (x, xp) = (m + 0.5 * s, m - 0.5 * s);
-                    let weight =
-                        product * spectral.spectral_factor(x) * spectral.spectral_factor(xp);
-                    grid.push_pair(2.0 * ws * sigma * wt * weight, x, xp, &spectral);
-                }
-                continue;
-            }
-            let (m_lo, m_hi) = match band.sigma_x() {
-                // J(m + s/2) J(m − s/2) ∝ e^{−(m−1)²/σ²}: ±6σ in m is 10⁻¹⁶.
-                Some(sigma) => (
-                    (lo + 0.5 * s).max(1.0 - 6.0 * sigma),
-                    (hi - 0.5 * s).min(1.0 + 6.0 * sigma),
-                ),
-                None => (lo + 0.5 * s, hi - 0.5 * s),
-            };
-            if m_hi <= m_lo {
-                continue;
-            }
-            let mut edges = vec![m_lo, m_hi];
-            edges.extend(
-                rows.iter()
-                    .flat_map(|&k| [k - 0.5 * s, k + 0.5 * s])
-                    .filter(|&m| m > m_lo && m < m_hi),
-            );
-            let edges = sorted_unique(edges);
-            let rule = if rows.len() > 2 { &between } else { &smooth };
-            let edges = if edges.len() == 2 {
-                uniform_edges(m_lo, m_hi, 4)
-            } else {
-                edges
-            };
-            grid.s.push(s);
-            grid.start.push(grid.f.len());
-            for panel in edges.windows(2) {
-                let (mid, half) = (0.5 * (panel[0] + panel[1]), 0.5 * (panel[1] - panel[0]));
-                for &(t, wt) in rule {
-                    let m = mid + half * t;
-                    let (x, xp) = (m + 0.5 * s, m - 0.5 * s);
-                    let weight = spectral.weight(x) * spectral.weight(xp);
-                    grid.push_pair(2.0 * ws * half * wt * weight, x, xp, &spectral);
-                }
+            if let Some((sigma, hermite_rule)) = &hermite {
+                grid.push_hermite_column(s, ws, *sigma, hermite_rule, &spectral);
+            } else if let Some(edges) = m_edges(band, support, &rows, s) {
+                grid.push_panel_column(s, ws, &edges, &rule, &spectral);
             }
         }
         grid.start.push(grid.f.len());
         if spectral.constant_omega() {
-            let a = 0.5 * instrument.beam.omega_sr;
-            let sums = |values: &dyn Fn(usize) -> f64| -> Vec<f64> {
-                grid.start
-                    .windows(2)
-                    .map(|r| (r[0]..r[1]).map(values).sum())
-                    .collect()
-            };
-            let r0 = sums(&|j| grid.f[j]);
-            let r1 = sums(&|j| grid.f[j] * grid.c[j]);
-            grid.reduced = Some((a, r0, r1));
+            grid.reduced = Some(grid.reduced_sums(0.5 * instrument.beam.omega_sr));
         }
         grid
+    }
+
+    fn with_capacity(columns: usize) -> Self {
+        Self {
+            s: Vec::with_capacity(columns),
+            start: Vec::with_capacity(columns + 1),
+            f: Vec::new(),
+            a: Vec::new(),
+            c: Vec::new(),
+            reduced: None,
+            a_min: f64::INFINITY,
+        }
+    }
+
+    /// Opens the m-nodes of s-node `s`: every s-node owns one contiguous range.
+    fn begin_column(&mut self, s: f64) {
+        self.s.push(s);
+        self.start.push(self.f.len());
+    }
+
+    /// A Gaussian band's column, in closed form: J(m + s/2)J(m − s/2) is a Gaussian in m.
+    fn push_hermite_column(
+        &mut self,
+        s: f64,
+        ws: f64,
+        sigma: f64,
+        rule: &[(f64, f64)],
+        spectral: &Spectral,
+    ) {
+        let product = (-s * s / (4.0 * sigma * sigma)).exp() / (2.0 * PI * sigma * sigma);
+        self.begin_column(s);
+        for &(t, wt) in rule {
+            let m = 1.0 + sigma * t;
+            let (x, xp) = (m + 0.5 * s, m - 0.5 * s);
+            let weight = product * spectral.spectral_factor(x) * spectral.spectral_factor(xp);
+            self.push_pair(2.0 * ws * sigma * wt * weight, x, xp, spectral);
+        }
+    }
+
+    /// A column of Gauss–Legendre panels in m between `edges`, J evaluated node by node.
+    fn push_panel_column(
+        &mut self,
+        s: f64,
+        ws: f64,
+        edges: &[f64],
+        rule: &[(f64, f64)],
+        spectral: &Spectral,
+    ) {
+        self.begin_column(s);
+        for panel in edges.windows(2) {
+            let (mid, half) = (0.5 * (panel[0] + panel[1]), 0.5 * (panel[1] - panel[0]));
+            for &(t, wt) in rule {
+                let m = mid + half * t;
+                let (x, xp) = (m + 0.5 * s, m - 0.5 * s);
+                let weight = spectral.weight(x) * spectral.weight(xp);
+                self.push_pair(2.0 * ws * half * wt * weight, x, xp, spectral);
+            }
+        }
+    }
+
+    /// With A = `a` for every pair, exp(−π A u0² s²) leaves the m-sums: precompute them.
+    fn reduced_sums(&self, a: f64) -> (f64, Vec<f64>, Vec<f64>) {
+        let sums = |values: &dyn Fn(usize) -> f64| -> Vec<f64> {
+            self.start
+                .windows(2)
+                .map(|r| (r[0]..r[1]).map(values).sum())
+                .collect()
+        };
+        let r0 = sums(&|j| self.f[j]);
+        let r1 = sums(&|j| self.f[j] * self.c[j]);
+        (a, r0, r1)
     }
 
     /// Records the pair (x, x') of quadrature weight × spectral weights `weight`.
