@@ -152,6 +152,19 @@ impl McConfig {
 
     /// Checks every parameter that can be checked without building the instrument.
     pub fn validate(&self) -> Result<(), SimError> {
+        self.validate_array()?;
+        self.validate_scalars()?;
+        self.validate_responses()?;
+        self.validate_phases()?;
+        self.validate_subbands()?;
+        self.validate_band_integral()?;
+        if self.n_maps == 0 {
+            return Err(config_error("n_maps", 0, "must be ≥ 1"));
+        }
+        Ok(())
+    }
+
+    fn validate_array(&self) -> Result<(), SimError> {
         let side = self.side();
         if side < 2 || side * side != self.n_horns {
             return Err(config_error(
@@ -160,6 +173,10 @@ impl McConfig {
                 "must be a square number n² with n ≥ 2 (square array)",
             ));
         }
+        Ok(())
+    }
+
+    fn validate_scalars(&self) -> Result<(), SimError> {
         positive("horn_spacing_lambda", self.horn_spacing_lambda)?;
         positive("fwhm_deg", self.fwhm_deg)?;
         positive("nu0_ghz", self.nu0_ghz)?;
@@ -177,6 +194,11 @@ impl McConfig {
         if let Some(net) = self.net_uk_sqrt_s {
             positive("net_uk_sqrt_s", net)?;
         }
+        Ok(())
+    }
+
+    /// The band and phase-law tables, through their own constructors' checks.
+    fn validate_responses(&self) -> Result<(), SimError> {
         match &self.bandpass {
             Bandpass::Gaussian { bandwidth } => drop(Bandpass::gaussian(*bandwidth)?),
             Bandpass::TopHat { bandwidth } => drop(Bandpass::top_hat(*bandwidth)?),
@@ -187,6 +209,10 @@ impl McConfig {
         if let PhaseLaw::Tabulated { x, factor } = &self.phase_law {
             drop(PhaseLaw::tabulated(x.clone(), factor.clone())?);
         }
+        Ok(())
+    }
+
+    fn validate_phases(&self) -> Result<(), SimError> {
         if self.n_phases < 2 {
             return Err(config_error(
                 "n_phases",
@@ -194,6 +220,7 @@ impl McConfig {
                 "need at least 2 phase values",
             ));
         }
+        let side = self.side();
         if self.phase_scheme == PhaseScheme::Affine && self.n_phases < 2 * side - 1 {
             return Err(config_error(
                 "n_phases",
@@ -204,6 +231,10 @@ impl McConfig {
                 ),
             ));
         }
+        Ok(())
+    }
+
+    fn validate_subbands(&self) -> Result<(), SimError> {
         if self.n_subbands == 0 {
             return Err(config_error("n_subbands", 0, "must be ≥ 1"));
         }
@@ -219,6 +250,10 @@ impl McConfig {
                  or a frequency-dependent phase law",
             ));
         }
+        Ok(())
+    }
+
+    fn validate_band_integral(&self) -> Result<(), SimError> {
         if self.n_freq < MIN_N_FREQ {
             return Err(config_error(
                 "n_freq",
@@ -239,9 +274,6 @@ impl McConfig {
                     self.n_subbands
                 ),
             ));
-        }
-        if self.n_maps == 0 {
-            return Err(config_error("n_maps", 0, "must be ≥ 1"));
         }
         Ok(())
     }

@@ -134,17 +134,7 @@ impl Estimates<'_> {
     /// Every estimator from the true and reconstructed visibilities [map][class].
     pub fn evaluate(&self, truth: &[Vec<[Complex64; 3]>], rec: &Reconstructed) -> McResult {
         let n_maps = truth.len();
-        let clean: Vec<Vec<[Complex64; 3]>> = rec
-            .intensity
-            .iter()
-            .zip(&rec.polarization)
-            .map(|(i, p)| {
-                i.iter()
-                    .zip(p)
-                    .map(|(a, b)| [0, 1, 2].map(|s| a[s] + b[s]))
-                    .collect()
-            })
-            .collect();
+        let clean = noise_free(rec);
         let pol_power = |v: &[Complex64; 3]| v[1].norm_sqr() + v[2].norm_sqr();
         let power_i = total(truth, truth, |t, _| t[0].norm_sqr());
         let power_pol = total(truth, truth, |t, _| pol_power(t));
@@ -155,19 +145,35 @@ impl Estimates<'_> {
         let leak = total(truth, &rec.intensity, |_, r| pol_power(r));
         let rec_pol = total(truth, &clean, |_, r| pol_power(r));
 
-        // Noisy reconstruction, flattened [map * n_classes + class] per Stokes.
-        let stokes = [0, 1, 2].map(|s| {
-            clean
-                .iter()
-                .enumerate()
-                .flat_map(|(m, row)| {
-                    row.iter().enumerate().map(move |(c, v)| {
-                        v[s] + rec.noise.get(m).map_or(Complex64::default(), |n| n[c][s])
-                    })
-                })
-                .collect::<Vec<_>>()
-        });
-        let per_class = self.class_estimates(&stokes);
+        let per_class = self.class_estimates(&noisy_stokes(&clean, &rec.noise));
+        let spectra = self.binned_spectra(&per_class, n_maps);
+        McResult {
+            summary: McSummary {
+                leakage: ratio(leak, power_i).sqrt(),
+                condition_number: 0.0,
+                n_unknowns: 0,
+                n_samples: 0,
+                rel_err_tt: mean_abs_rel_err(&spectra, "TT"),
+                rel_err_ee: mean_abs_rel_err(&spectra, "EE"),
+                rel_err_bb: mean_abs_rel_err(&spectra, "BB"),
+                rel_err_expected: 1.0 / (n_maps as f64).sqrt(),
+                elapsed_s: 0.0,
+                vis_rel_err_i: ratio(err_i, power_i).sqrt(),
+                vis_rel_err_pol: ratio(err_pol, power_pol).sqrt(),
+                pol_power_bias: ratio(rec_pol, power_pol),
+                sigma_vis_uk_sr: self.mean_sigma_vis(),
+            },
+            spectra,
+            classes: self.class_rows(&per_class),
+        }
+    }
+
+    /// ℓ-binned TT/EE/BB rows: one bin per run of classes of equal |u| (they are sorted).
+    fn binned_spectra(
+        &self,
+        per_class: &[[Option<ClassEstimate>; 3]],
+        n_maps: usize,
+    ) -> Vec<SpectrumRow> {
         let name = match self.kind {
             Reconstruction::Monochromatic => "monochromatic",
             Reconstruction::Extended => "extended",
@@ -206,18 +212,13 @@ impl Estimates<'_> {
             }
             start += len;
         }
-        let mean_abs = |name: &str| {
-            let errs: Vec<f64> = spectra
-                .iter()
-                .filter(|r| r.spectrum == name)
-                .map(|r| r.rel_err.abs())
-                .collect();
-            ratio(errs.iter().sum(), errs.len() as f64)
-        };
-        let classes = self
-            .classes
+        spectra
+    }
+
+    fn class_rows(&self, per_class: &[[Option<ClassEstimate>; 3]]) -> Vec<ClassRow> {
+        self.classes
             .iter()
-            .zip(&per_class)
+            .zip(per_class)
             .enumerate()
             .map(|(c, (class, est))| ClassRow {
                 step: class.step,
@@ -230,8 +231,12 @@ impl Estimates<'_> {
                 cl_in: est.map(|e| e.map_or(0.0, |e| e.cl_in)),
                 cl_rec: est.map(|e| e.map_or(0.0, |e| e.cl_rec)),
             })
-            .collect();
-        let sigma_vis = if self.noise_sigma > 0.0 {
+            .collect()
+    }
+
+    /// Noise rms of the broadband ReV_I unknown, averaged over classes (0 when noise-free).
+    fn mean_sigma_vis(&self) -> f64 {
+        if self.noise_sigma > 0.0 {
             let n = self.classes.len();
             (0..n)
                 .map(|c| {
@@ -247,25 +252,49 @@ impl Estimates<'_> {
                 / n as f64
         } else {
             0.0
-        };
-        McResult {
-            summary: McSummary {
-                leakage: ratio(leak, power_i).sqrt(),
-                condition_number: 0.0,
-                n_unknowns: 0,
-                n_samples: 0,
-                rel_err_tt: mean_abs("TT"),
-                rel_err_ee: mean_abs("EE"),
-                rel_err_bb: mean_abs("BB"),
-                rel_err_expected: 1.0 / (n_maps as f64).sqrt(),
-                elapsed_s: 0.0,
-                vis_rel_err_i: ratio(err_i, power_i).sqrt(),
-                vis_rel_err_pol: ratio(err_pol, power_pol).sqrt(),
-                pol_power_bias: ratio(rec_pol, power_pol),
-                sigma_vis_uk_sr: sigma_vis,
-            },
-            spectra,
-            classes,
         }
     }
+}
+
+/// The noise-free CMB-sky reconstruction [map][class]: intensity + polarization parts.
+fn noise_free(rec: &Reconstructed) -> Vec<Vec<[Complex64; 3]>> {
+    rec.intensity
+        .iter()
+        .zip(&rec.polarization)
+        .map(|(i, p)| {
+            i.iter()
+                .zip(p)
+                .map(|(a, b)| [0, 1, 2].map(|s| a[s] + b[s]))
+                .collect()
+        })
+        .collect()
+}
+
+/// Noisy reconstruction, flattened [map * n_classes + class] per Stokes; `noise` may be
+/// empty (noise-free).
+fn noisy_stokes(
+    clean: &[Vec<[Complex64; 3]>],
+    noise: &[Vec<[Complex64; 3]>],
+) -> [Vec<Complex64>; 3] {
+    [0, 1, 2].map(|s| {
+        clean
+            .iter()
+            .enumerate()
+            .flat_map(|(m, row)| {
+                row.iter().enumerate().map(move |(c, v)| {
+                    v[s] + noise.get(m).map_or(Complex64::default(), |n| n[c][s])
+                })
+            })
+            .collect::<Vec<_>>()
+    })
+}
+
+/// Mean |relative error| over the ℓ bins of `spectrum` (0 with no bin).
+fn mean_abs_rel_err(spectra: &[SpectrumRow], spectrum: &str) -> f64 {
+    let errs: Vec<f64> = spectra
+        .iter()
+        .filter(|r| r.spectrum == spectrum)
+        .map(|r| r.rel_err.abs())
+        .collect();
+    ratio(errs.iter().sum(), errs.len() as f64)
 }
