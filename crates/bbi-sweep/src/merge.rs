@@ -130,6 +130,43 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, SweepError>
     if inputs.is_empty() {
         return Err(SweepError::Merge("no input folders given".to_owned()));
     }
+    check_out_not_input(inputs, out)?;
+    let read: Vec<Input> = inputs
+        .iter()
+        .map(|d| read_input(d))
+        .collect::<Result<_, _>>()?;
+    let first_hash = check_same_sweep(&read)?;
+    let spec = stored_spec(&read[0], &first_hash)?;
+    check_split(&read)?;
+    let n = spec.n_points();
+    check_each_point_once(&read, n)?;
+    let prov = provenance(&read[0]);
+    check_out_free(out, &first_hash)?;
+    std::fs::create_dir_all(out).map_err(|e| SweepError::io(out, e))?;
+    let mut manifest = Manifest::new(&spec, None, &prov);
+    // The shards' runs, each naming its shard: they computed the merged points.
+    manifest.runs = read.iter().flat_map(|i| i.runs.iter().cloned()).collect();
+    manifest.write(out)?;
+    let failed = sorted_failures(&read);
+    let tables = concat_tables(read);
+    write_tables(out, &spec, &prov, &tables)?;
+    // Batches an unfinished run into `out` left: the merged tables replace them, and
+    // `.parts/` would mark the folder as unfinished.
+    remove_parts(out)?;
+    Ok(MergeSummary {
+        n_points: n,
+        n_inputs: inputs.len(),
+        failures: failed,
+    })
+}
+
+/// A spec hash as messages show it: its first 12 characters.
+fn short_hash(hash: &str) -> &str {
+    &hash[..12.min(hash.len())]
+}
+
+/// Writing into an input folder would replace the tables being read.
+fn check_out_not_input(inputs: &[PathBuf], out: &Path) -> Result<(), SweepError> {
     let same = |a: &Path| match (std::fs::canonicalize(a), std::fs::canonicalize(out)) {
         (Ok(a), Ok(b)) => a == b,
         _ => false,
@@ -142,45 +179,45 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, SweepError>
             input.display()
         )));
     }
-    let read: Vec<Input> = inputs
-        .iter()
-        .map(|d| read_input(d))
-        .collect::<Result<_, _>>()?;
+    Ok(())
+}
+
+/// Every folder must carry the first one's spec hash; returns that hash.
+fn check_same_sweep(read: &[Input]) -> Result<String, SweepError> {
     let hash_of = |i: &Input| i.metadata.get(meta::SPEC_HASH).cloned().unwrap_or_default();
     let first_hash = hash_of(&read[0]);
     let differing: Vec<String> = read
         .iter()
         .filter(|i| hash_of(i) != first_hash)
-        .map(|i| {
-            format!(
-                "{} ({})",
-                i.dir.display(),
-                &hash_of(i)[..12.min(hash_of(i).len())]
-            )
-        })
+        .map(|i| format!("{} ({})", i.dir.display(), short_hash(&hash_of(i))))
         .collect();
     if !differing.is_empty() {
         return Err(SweepError::Merge(format!(
             "the folders hold different sweeps: {} has spec hash {}, but {}",
             read[0].dir.display(),
-            &first_hash[..12.min(first_hash.len())],
+            short_hash(&first_hash),
             differing.join(", ")
         )));
     }
-    let spec_json = read[0]
-        .metadata
-        .get(meta::SPEC)
-        .cloned()
-        .unwrap_or_default();
+    Ok(first_hash)
+}
+
+/// The spec stored in `input`'s points table, checked against its stored `hash`.
+fn stored_spec(input: &Input, hash: &str) -> Result<Spec, SweepError> {
+    let spec_json = input.metadata.get(meta::SPEC).cloned().unwrap_or_default();
     let spec = Spec::from_normalized_json(&spec_json)
-        .map_err(|e| SweepError::format(read[0].dir.join(Table::Points.file_name()), e))?;
-    if spec.hash() != first_hash {
+        .map_err(|e| SweepError::format(input.dir.join(Table::Points.file_name()), e))?;
+    if spec.hash() != hash {
         return Err(SweepError::format(
-            read[0].dir.join(Table::Points.file_name()),
+            input.dir.join(Table::Points.file_name()),
             "the stored spec does not match its stored hash",
         ));
     }
-    check_split(&read)?;
+    Ok(spec)
+}
+
+/// The folders together must hold each of the `n` points exactly once.
+fn check_each_point_once(read: &[Input], n: u64) -> Result<(), SweepError> {
     let mut owner: HashMap<u64, usize> = HashMap::new();
     let mut duplicates = Vec::new();
     for (k, input) in read.iter().enumerate() {
@@ -200,74 +237,83 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, SweepError>
             read[b].dir.display()
         )));
     }
-    let n = spec.n_points();
     let missing: Vec<u64> = (0..n).filter(|id| !owner.contains_key(id)).collect();
     if !missing.is_empty() {
-        let count = read.iter().find_map(|i| i.shard).map(|s| s.count);
-        let shards = count
-            .map(|c| {
-                let mut s: Vec<u64> = missing.iter().map(|id| id % c).collect();
-                s.dedup();
-                s.sort_unstable();
-                s.dedup();
-                format!(
-                    " (from shard{} {} of {c})",
-                    if s.len() > 1 { "s" } else { "" },
-                    s.iter()
-                        .map(ToString::to_string)
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                )
-            })
-            .unwrap_or_default();
         return Err(SweepError::Merge(format!(
-            "{} of {n} points are missing{shards}: ids {}",
+            "{} of {n} points are missing{}: ids {}",
             missing.len(),
+            missing_shards(read, &missing),
             ranges(&missing)
         )));
     }
-    let prov = Provenance {
-        version: read[0]
+    Ok(())
+}
+
+/// ` (from shards 1, 3 of 4)`: which shards to run again, when the inputs are shards.
+fn missing_shards(read: &[Input], missing: &[u64]) -> String {
+    let count = read.iter().find_map(|i| i.shard).map(|s| s.count);
+    count
+        .map(|c| {
+            let mut s: Vec<u64> = missing.iter().map(|id| id % c).collect();
+            s.dedup();
+            s.sort_unstable();
+            s.dedup();
+            format!(
+                " (from shard{} {} of {c})",
+                if s.len() > 1 { "s" } else { "" },
+                s.iter()
+                    .map(ToString::to_string)
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        })
+        .unwrap_or_default()
+}
+
+fn provenance(input: &Input) -> Provenance {
+    Provenance {
+        version: input
             .metadata
             .get(meta::VERSION)
             .cloned()
             .unwrap_or_default(),
-        git_sha: read[0].metadata.get(meta::GIT_SHA).cloned(),
-    };
+        git_sha: input.metadata.get(meta::GIT_SHA).cloned(),
+    }
+}
+
+/// `out` may hold an earlier merge of the same sweep, never another sweep.
+fn check_out_free(out: &Path, hash: &str) -> Result<(), SweepError> {
     if let Some(old) = Manifest::read(out)?
-        && old.spec_hash != first_hash
+        && old.spec_hash != hash
     {
         return Err(SweepError::Conflict(format!(
             "{} already holds another sweep (spec {}); choose another --out",
             out.display(),
-            &old.spec_hash[..12.min(old.spec_hash.len())]
+            short_hash(&old.spec_hash)
         )));
     }
-    std::fs::create_dir_all(out).map_err(|e| SweepError::io(out, e))?;
-    let mut manifest = Manifest::new(&spec, None, &prov);
-    // The shards' runs, each naming its shard: they computed the merged points.
-    manifest.runs = read.iter().flat_map(|i| i.runs.iter().cloned()).collect();
-    manifest.write(out)?;
+    Ok(())
+}
+
+/// The failed points of every input, by id.
+fn sorted_failures(read: &[Input]) -> Vec<(u64, String)> {
+    let mut failed: Vec<(u64, String)> = read
+        .iter()
+        .flat_map(|i| i.tables[&Table::Points].iter().flat_map(failures))
+        .collect();
+    failed.sort_by_key(|f| f.0);
+    failed
+}
+
+/// Every input's batches per table, in input order.
+fn concat_tables(read: Vec<Input>) -> BTreeMap<Table, Vec<RecordBatch>> {
     let mut tables: BTreeMap<Table, Vec<RecordBatch>> = BTreeMap::new();
-    let mut failed = Vec::new();
     for input in read {
         for (t, bs) in input.tables {
-            if t == Table::Points {
-                failed.extend(bs.iter().flat_map(failures));
-            }
             tables.entry(t).or_default().extend(bs);
         }
     }
-    failed.sort_by_key(|f| f.0);
-    write_tables(out, &spec, &prov, &tables)?;
-    // Batches an unfinished run into `out` left: the merged tables replace them, and
-    // `.parts/` would mark the folder as unfinished.
-    remove_parts(out)?;
-    Ok(MergeSummary {
-        n_points: n,
-        n_inputs: inputs.len(),
-        failures: failed,
-    })
+    tables
 }
 
 #[cfg(test)]

@@ -388,77 +388,21 @@ pub fn run_sweep(spec: &Spec, opts: &RunOptions<'_>) -> Result<RunSummary, Sweep
     let grid = Grid::new(spec);
     let planned = grid.ids(opts.shard);
     let (mut done_batches, from_parts) = previous(out)?;
-    let done: HashSet<u64> = done_batches
-        .iter()
-        .flat_map(|t| point_ids(&t[0]).values().iter().copied())
-        .collect();
-    let planned_set: HashSet<u64> = planned.iter().copied().collect();
-    if let Some(extra) = done.iter().find(|id| !planned_set.contains(id)) {
-        return Err(SweepError::Conflict(format!(
-            "{} holds point {extra}, which is not part of this run",
-            out.display()
-        )));
-    }
-    let todo: Vec<u64> = planned
-        .iter()
-        .copied()
-        .filter(|id| !done.contains(id))
-        .collect();
+    let todo = still_to_run(out, &done_batches, &planned)?;
     let n_resumed = (planned.len() - todo.len()) as u64;
     if let Some(o) = opts.observer {
         o.started(todo.len() as u64, n_resumed);
     }
-    let cancelled = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
-    let new_parts: Mutex<Vec<[RecordBatch; 4]>> = Mutex::new(Vec::new());
-    let n_run = std::sync::atomic::AtomicU64::new(0);
-    let work = chunks(spec, &grid, &todo);
-    work.par_iter()
-        .with_max_len(1)
-        .try_for_each(|chunk| -> Result<(), SweepError> {
-            if cancelled() {
-                return Ok(());
-            }
-            let outcomes: Vec<_> = chunk
-                .par_iter()
-                .with_max_len(1)
-                .filter_map(|&id| {
-                    if cancelled() {
-                        return None;
-                    }
-                    let o = evaluate(spec, grid.point(id));
-                    if let Some(obs) = opts.observer {
-                        obs.point_done(id, o.error.is_none());
-                    }
-                    Some(o)
-                })
-                .collect();
-            let Some(first) = outcomes.first() else {
-                return Ok(());
-            };
-            let tables = batches(&outcomes);
-            write_part(out, first.point.id, &tables)?;
-            n_run.fetch_add(outcomes.len() as u64, Ordering::Relaxed);
-            new_parts
-                .lock()
-                .expect("no panics hold the lock")
-                .push(tables);
-            Ok(())
-        })?;
-    let n_run = n_run.into_inner();
-    done_batches.extend(new_parts.into_inner().expect("no panics hold the lock"));
+    let (new_parts, n_run) = run_points(spec, &grid, &todo, opts)?;
+    done_batches.extend(new_parts);
     let interrupted = n_resumed + n_run < planned.len() as u64;
     if !interrupted {
         if let Some(o) = opts.observer {
             o.writing();
         }
+        // Nothing new and no parts: the final tables already hold every point.
         if n_run > 0 || from_parts {
-            let mut inputs: BTreeMap<Table, Vec<RecordBatch>> = BTreeMap::new();
-            for tables in &done_batches {
-                for (t, b) in Table::ALL.iter().zip(tables) {
-                    inputs.entry(*t).or_default().push(b.clone());
-                }
-            }
-            write_tables(out, spec, &opts.provenance, &inputs)?;
+            write_tables(out, spec, &opts.provenance, &by_table(&done_batches))?;
         }
         remove_parts(out)?;
     }
@@ -485,6 +429,92 @@ pub fn run_sweep(spec: &Spec, opts: &RunOptions<'_>) -> Result<RunSummary, Sweep
         interrupted,
         elapsed_s,
     })
+}
+
+/// The planned points not in `done_batches`, in plan order; a done point outside the
+/// plan means the folder holds another run's points.
+fn still_to_run(
+    out: &Path,
+    done_batches: &[[RecordBatch; 4]],
+    planned: &[u64],
+) -> Result<Vec<u64>, SweepError> {
+    let done: HashSet<u64> = done_batches
+        .iter()
+        .flat_map(|t| point_ids(&t[0]).values().iter().copied())
+        .collect();
+    let planned_set: HashSet<u64> = planned.iter().copied().collect();
+    if let Some(extra) = done.iter().find(|id| !planned_set.contains(id)) {
+        return Err(SweepError::Conflict(format!(
+            "{} holds point {extra}, which is not part of this run",
+            out.display()
+        )));
+    }
+    Ok(planned
+        .iter()
+        .copied()
+        .filter(|id| !done.contains(id))
+        .collect())
+}
+
+/// Evaluates `todo` in batches, each written as a part file as soon as it is done, until
+/// the cancel flag is set; returns the batches' tables and how many points ran.
+fn run_points(
+    spec: &Spec,
+    grid: &Grid,
+    todo: &[u64],
+    opts: &RunOptions<'_>,
+) -> Result<(Vec<[RecordBatch; 4]>, u64), SweepError> {
+    let cancelled = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
+    let new_parts: Mutex<Vec<[RecordBatch; 4]>> = Mutex::new(Vec::new());
+    let n_run = std::sync::atomic::AtomicU64::new(0);
+    let work = chunks(spec, grid, todo);
+    work.par_iter()
+        .with_max_len(1)
+        .try_for_each(|chunk| -> Result<(), SweepError> {
+            if cancelled() {
+                return Ok(());
+            }
+            let outcomes: Vec<_> = chunk
+                .par_iter()
+                .with_max_len(1)
+                .filter_map(|&id| {
+                    if cancelled() {
+                        return None;
+                    }
+                    let o = evaluate(spec, grid.point(id));
+                    if let Some(obs) = opts.observer {
+                        obs.point_done(id, o.error.is_none());
+                    }
+                    Some(o)
+                })
+                .collect();
+            let Some(first) = outcomes.first() else {
+                return Ok(());
+            };
+            let tables = batches(&outcomes);
+            write_part(&opts.out_dir, first.point.id, &tables)?;
+            n_run.fetch_add(outcomes.len() as u64, Ordering::Relaxed);
+            new_parts
+                .lock()
+                .expect("no panics hold the lock")
+                .push(tables);
+            Ok(())
+        })?;
+    Ok((
+        new_parts.into_inner().expect("no panics hold the lock"),
+        n_run.into_inner(),
+    ))
+}
+
+/// The batches of every part, gathered per table in part order.
+fn by_table(done_batches: &[[RecordBatch; 4]]) -> BTreeMap<Table, Vec<RecordBatch>> {
+    let mut inputs: BTreeMap<Table, Vec<RecordBatch>> = BTreeMap::new();
+    for tables in done_batches {
+        for (t, b) in Table::ALL.iter().zip(tables) {
+            inputs.entry(*t).or_default().push(b.clone());
+        }
+    }
+    inputs
 }
 
 /// A human-readable summary of failed points: counts per distinct error, then the first
