@@ -1,0 +1,156 @@
+//! `where` filters, the `[mc]` / `[[mc]]` tables and `[kernels]`, and the check that
+//! every filter value matches some point of the grid.
+
+use bbi_results::{DEFAULT_KERNEL_POINTS, Filter, KernelSpec, PARAMS, Spec, Value, param_index};
+
+use super::{ELL_DEF, Parser, Val, floats};
+
+impl Parser<'_> {
+    fn filter(&mut self, v: &Val<'_>, prefix: &str) -> Filter {
+        let mut out = Filter::new();
+        for (k, v) in self.table_entries(v, prefix) {
+            let key = format!("{prefix}.{}", k.get_ref());
+            let Some(i) = param_index(k.get_ref()) else {
+                self.err_kv(
+                    k.span(),
+                    v.span(),
+                    &key,
+                    format!(
+                        "unknown parameter; parameters: {}",
+                        bbi_results::param_names().join(", ")
+                    ),
+                );
+                continue;
+            };
+            let def = &PARAMS[i];
+            let vals = if v.get_ref().is_array() || v.get_ref().is_table() {
+                self.values(def, &key, v)
+            } else {
+                self.scalar(def, &key, v).map(|x| vec![x])
+            };
+            if let Some(vals) = vals {
+                let loc = self.location(v.span(), &key);
+                self.locations.insert(key, loc);
+                out.insert(def.name.to_owned(), vals);
+            }
+        }
+        out
+    }
+
+    /// `[mc]` (one filter) or `[[mc]]` tables (any of several filters).
+    pub(super) fn mc_table(&mut self, v: &Val<'_>, stages: &[String]) -> Vec<Filter> {
+        if !stages.iter().any(|s| s == "mc") {
+            self.err(v.span(), "mc", "given, but \"mc\" is not in stages");
+        }
+        let tables: Vec<(String, &Val<'_>)> = match v.get_ref().as_array() {
+            Some(items) => {
+                self.mc_is_array = true;
+                items
+                    .iter()
+                    .enumerate()
+                    .map(|(i, t)| (format!("mc[{i}]"), t))
+                    .collect()
+            }
+            None => vec![("mc".to_owned(), v)],
+        };
+        let mut filters = Vec::new();
+        for (prefix, t) in tables {
+            let mut filter = Filter::new();
+            for (k, v) in self.table_entries(t, &prefix) {
+                if k.get_ref() == "where" {
+                    filter = self.filter(v, &format!("{prefix}.where"));
+                } else {
+                    self.err(
+                        k.span(),
+                        &format!("{prefix}.{}", k.get_ref()),
+                        "unknown key; allowed: where",
+                    );
+                }
+            }
+            filters.push(filter);
+        }
+        filters
+    }
+
+    pub(super) fn kernels(&mut self, v: &Val<'_>, stages: &[String]) -> Option<KernelSpec> {
+        if !stages.iter().any(|s| s == "analytic") {
+            self.err(
+                v.span(),
+                "kernels",
+                "given, but \"analytic\" is not in stages",
+            );
+        }
+        let mut ell0 = None;
+        let mut n_points = DEFAULT_KERNEL_POINTS;
+        let mut filter = Filter::new();
+        for (k, v) in self.table_entries(v, "kernels") {
+            match k.get_ref().as_str() {
+                "ell0" => ell0 = self.values(&ELL_DEF, "kernels.ell0", v).map(|x| floats(&x)),
+                "n_points" => {
+                    n_points = self.int_in(v, "kernels.n_points", 2, 100_000).unwrap_or(2) as usize;
+                }
+                "where" => filter = self.filter(v, "kernels.where"),
+                other => self.err(
+                    k.span(),
+                    &format!("kernels.{other}"),
+                    "unknown key; allowed: ell0, n_points, where",
+                ),
+            }
+        }
+        let Some(ell0) = ell0 else {
+            self.err(v.span(), "kernels.ell0", "missing (required in [kernels])");
+            return None;
+        };
+        Some(KernelSpec {
+            ell0,
+            n_points,
+            filter,
+        })
+    }
+
+    /// A `where` filter that matches no value of the grid is almost surely a typo.
+    pub(super) fn check_filter_hits(&mut self, spec: &Spec) {
+        let mc_prefixes: Vec<String> = (0..spec.mc_where.len())
+            .map(|i| {
+                if self.mc_is_array {
+                    format!("mc[{i}].where")
+                } else {
+                    "mc.where".to_owned()
+                }
+            })
+            .collect();
+        let filters = spec
+            .kernels
+            .iter()
+            .map(|k| ("kernels.where", &k.filter))
+            .chain(mc_prefixes.iter().map(String::as_str).zip(&spec.mc_where));
+        let mut problems = Vec::new();
+        for (prefix, filter) in filters {
+            for (param, wanted) in filter {
+                let present: Vec<&Value> = match spec.fixed.get(param) {
+                    Some(v) => vec![v],
+                    None => spec
+                        .dims
+                        .iter()
+                        .filter_map(|d| d.get(param))
+                        .flatten()
+                        .collect(),
+                };
+                if !wanted.iter().any(|w| present.iter().any(|p| p.matches(w))) {
+                    let shown: Vec<String> = present.iter().map(ToString::to_string).collect();
+                    problems.push((
+                        format!("{prefix}.{param}"),
+                        format!(
+                            "matches no point of the grid; {param} takes {}",
+                            shown.join(", ")
+                        ),
+                    ));
+                }
+            }
+        }
+        for (key, msg) in problems {
+            let e = spec.location_of(&key).error(msg);
+            self.errors.push(e);
+        }
+    }
+}
