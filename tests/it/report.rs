@@ -1,7 +1,7 @@
 //! End-to-end tests of `bbi report` on the smoke sweep: the report of a merged and of a
 //! sharded run, its self-containedness, and the exit codes of bad input.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use crate::support::{SMOKE, bbi, path_str, run_ok, scratch, text};
 
@@ -33,7 +33,21 @@ fn smoke_report_of_merged_and_sharded_runs() {
         text(&out.stdout).trim(),
         path_str(&report.join("index.html"))
     );
+    assert_complete_self_contained(&report);
 
+    let sharded = sharded_report(&base);
+    let (a, b) = (
+        context_without_provenance(&sharded),
+        context_without_provenance(&report),
+    );
+    assert!(a == b, "the sharded report differs from the merged one");
+
+    assert_another_sweep_refused(&base, &results);
+}
+
+/// Every section and figure is in the page, with nothing fetched from outside; the
+/// Markdown report links its figures, written beside it.
+fn assert_complete_self_contained(report: &Path) {
     let html = std::fs::read_to_string(report.join("index.html")).unwrap();
     for id in [
         "summary",
@@ -62,9 +76,11 @@ fn smoke_report_of_merged_and_sharded_runs() {
     let md = std::fs::read_to_string(report.join("report.md")).unwrap();
     assert!(md.contains("](fig5-leakage.svg)"));
     assert!(report.join("fig5-leakage.svg").is_file());
+}
 
-    // The same sweep run as two shards into `<results>/shards/<i>` (the `bbi slurm`
-    // layout), reported from the sweep folder.
+/// The smoke sweep run as two shards into `<base>/sharded/shards/<i>` (the `bbi slurm`
+/// layout), reported as Markdown from the sweep folder; returns the report folder.
+fn sharded_report(base: &Path) -> PathBuf {
     let sweep_dir = base.join("sharded");
     let shards = sweep_dir.join("shards");
     for (i, shard) in ["0/2", "1/2"].into_iter().enumerate() {
@@ -92,13 +108,12 @@ fn smoke_report_of_merged_and_sharded_runs() {
         !sharded.join("index.html").exists(),
         "--format md writes no HTML"
     );
-    let (a, b) = (
-        context_without_provenance(&sharded),
-        context_without_provenance(&report),
-    );
-    assert!(a == b, "the sharded report differs from the merged one");
+    sharded
+}
 
-    // Another sweep (same grid, another seed: another spec hash) is refused beside it.
+/// Another sweep (same grid, another seed: another spec hash) is refused beside
+/// `results`.
+fn assert_another_sweep_refused(base: &Path, results: &Path) {
     let other_spec = base.join("other.toml");
     let spec_text = std::fs::read_to_string(SMOKE).unwrap();
     std::fs::write(&other_spec, spec_text.replacen("seed = 7", "seed = 8", 1)).unwrap();
@@ -110,7 +125,7 @@ fn smoke_report_of_merged_and_sharded_runs() {
         path_str(&other),
         "--quiet",
     ]);
-    let out = bbi(&["report", path_str(&results), path_str(&other)]);
+    let out = bbi(&["report", path_str(results), path_str(&other)]);
     assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
     assert!(out.stdout.is_empty());
     let err = text(&out.stderr);

@@ -159,11 +159,10 @@ fn skip_python(why: &str) {
     let _ = writeln!(std::io::stderr(), "SKIPPED python readers: {why}");
 }
 
-/// Reads the smoke tables with whichever of pyarrow, polars, DuckDB is installed and
-/// checks column types, the provenance metadata and κ1 against its closed form
-/// (Gaussian band: κ1² = 1 + Ω (b/√2π)² ℓ²/2π).
-fn python_reads(dir: &Path) {
-    const SCRIPT: &str = r#"
+/// Reads the smoke tables in the folder `sys.argv[1]` with whichever of pyarrow, polars,
+/// DuckDB is installed and checks column types, the provenance metadata and κ1 against
+/// its closed form (Gaussian band: κ1² = 1 + Ω (b/√2π)² ℓ²/2π); exits 77 when none is.
+const PYTHON_READERS: &str = r#"
 import math, sys, json
 d = sys.argv[1]
 def kappa1(fwhm_deg, b, ell):
@@ -221,9 +220,13 @@ except ImportError:
 print("readers ok:", " ".join(ran))
 sys.exit(0 if ran else 77)
 "#;
+
+/// Runs [`PYTHON_READERS`] on the smoke tables in `dir`; skips (visibly) without Python or
+/// without any of its readers.
+fn python_reads(dir: &Path) {
     let out = match Command::new("python3")
         .arg("-c")
-        .arg(SCRIPT)
+        .arg(PYTHON_READERS)
         .arg(dir)
         .output()
     {
