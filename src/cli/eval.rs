@@ -5,9 +5,11 @@ use std::process::ExitCode;
 
 use anyhow::Context as _;
 use bbi_physics::{
-    Bandpass, BandwidthConvention, Beam, EllRecord, Instrument, KernelModel, convert_bandwidth,
-    ell_records, kappa2,
+    Bandpass, BandwidthConvention, Beam, EllRecord, Instrument, KernelModel, PhysicsError,
+    convert_bandwidth, ell_records, kappa2,
 };
+
+use bbi_results::{P, ParamSet, Value as Param};
 
 use super::args::{BeamScaling, Format};
 use super::usage;
@@ -200,28 +202,53 @@ pub(super) fn bandpass_arg(
     shape.stretched(paper).map_err(|e| usage("--bandwidth", e))
 }
 
-/// Builds the instrument from the arguments; every rejection names its argument.
+/// The flag of a physics parameter name (as `PhysicsError` spells it).
+fn flag_of(parameter: &str) -> &'static str {
+    match parameter {
+        "fwhm_deg" | "omega_sr" => "--fwhm-deg",
+        "nu0_ghz" => "--nu0-ghz",
+        "t_cmb_k" => "--t-cmb-k",
+        "bandwidth" => "--bandwidth",
+        "n_subbands" => "--n-subbands",
+        _ => "--ell",
+    }
+}
+
+/// A physics error as a usage error naming the flag at fault.
+fn physics_usage(err: &PhysicsError) -> anyhow::Error {
+    match err {
+        PhysicsError::OutOfRange { parameter, .. } => usage(flag_of(parameter), err),
+        PhysicsError::Table { .. } => usage("--bandpass", err),
+        PhysicsError::NonFinite { .. } => usage("configuration", err),
+    }
+}
+
+/// Builds the instrument from the arguments, the registry's limits checked first (the
+/// same as a sweep spec's); every rejection names its argument.
 fn instrument(args: &Args) -> anyhow::Result<Instrument> {
+    let mut params = ParamSet::defaults();
+    for (p, value) in [
+        (P::FwhmDeg, args.fwhm_deg),
+        (P::Nu0Ghz, args.nu0_ghz),
+        (P::TCmbK, args.t_cmb_k),
+    ] {
+        params
+            .set(p, Param::Float(value))
+            .map_err(|e| usage(flag_of(p.name()), e))?;
+    }
     let beam = Beam::from_fwhm_deg(args.fwhm_deg, args.beam_scaling.scales())
-        .map_err(|e| usage("--fwhm-deg", e))?;
-    if !(args.nu0_ghz.is_finite() && args.nu0_ghz > 0.0) {
-        return Err(usage(
-            "--nu0-ghz",
-            format!("invalid nu0_ghz = {}: must be finite and > 0", args.nu0_ghz),
-        ));
-    }
-    if !(args.t_cmb_k.is_finite() && args.t_cmb_k > 0.0) {
-        return Err(usage(
-            "--t-cmb-k",
-            format!("invalid t_cmb_k = {}: must be finite and > 0", args.t_cmb_k),
-        ));
-    }
+        .map_err(|e| physics_usage(&e))?;
     let from = match args.bandwidth_convention {
         ConventionArg::Paper => BandwidthConvention::Paper,
         ConventionArg::Qubic => BandwidthConvention::QubicEdges,
         ConventionArg::Litebird => BandwidthConvention::LitebirdSim,
     };
     let bandpass = bandpass_arg(&args.bandpass, args.bandwidth, from, args.nu0_ghz)?;
+    if !matches!(bandpass, Bandpass::Tabulated { .. }) {
+        params
+            .set(P::Bandwidth, Param::Float(bandpass.bandwidth()))
+            .map_err(|e| usage("--bandwidth", e))?;
+    }
     Ok(Instrument {
         beam,
         bandpass,
@@ -245,7 +272,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         KernelModel::Approximate
     };
     let records =
-        ell_records(&instrument, &ells, &args.n_subbands, model).map_err(|e| usage("--ell", e))?;
+        ell_records(&instrument, &ells, &args.n_subbands, model).map_err(|e| physics_usage(&e))?;
     let text = match args.format {
         Format::Json => json(&records)?,
         Format::Csv => csv(&records),

@@ -306,6 +306,14 @@ fn sub_banded(config: &McConfig) -> bool {
 /// The usage error of a rejected configuration: the command-line flag at fault and the
 /// reason, with a hint at the likely cause of a singular design matrix.
 fn rejection(err: &SimError, args: &Args, config: &McConfig) -> anyhow::Error {
+    if let SimError::NonFinite { .. } = err {
+        let flag = if config.net_uk_sqrt_s.is_some() {
+            "--net-uk-sqrt-s"
+        } else {
+            "configuration"
+        };
+        return usage(flag, err);
+    }
     let flag = match err.parameter() {
         Some("n_samples") if args.n_samples.is_none() => "--n-samples-factor".to_owned(),
         Some("bandpass") if bandpass_name(&config.bandpass) == "tabulated" => {

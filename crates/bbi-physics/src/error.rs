@@ -13,6 +13,20 @@ pub enum PhysicsError {
         /// The rule it breaks, e.g. "must be in (0, 2)".
         reason: &'static str,
     },
+    /// A computed quantity is not a finite number: the configuration lies outside the
+    /// range where the kernels can be evaluated in double precision.
+    #[error(
+        "{quantity} = {value} at ℓ = {ell} is not a finite number: the kernels cannot be \
+         evaluated for this configuration (check bandwidth, nu0_ghz, t_cmb_k and ℓ)"
+    )]
+    NonFinite {
+        /// The quantity's name (an ell-table column).
+        quantity: &'static str,
+        /// Its value (NaN or ±∞).
+        value: f64,
+        /// The multipole where it occurred.
+        ell: f64,
+    },
     /// A tabulated bandpass or phase law that cannot be used.
     #[error("invalid {what} table{}: {reason}", at_line(*line))]
     Table {

@@ -355,7 +355,31 @@ impl EllEvaluator {
         for &ell in ells {
             self.push_records(ell, &subbands, &mut out)?;
         }
+        out.iter().try_for_each(EllRecord::check_finite)?;
         Ok(out)
+    }
+}
+
+impl EllRecord {
+    /// Refuses a record holding NaN or ±∞: no such number is ever called a result.
+    fn check_finite(&self) -> Result<(), PhysicsError> {
+        let quantities = [
+            ("ell", self.ell),
+            ("kappa1", self.kappa1),
+            ("omega_s_sr", self.omega_s_sr),
+            ("k_sp", self.k_sp),
+            ("k_sp_subband", self.k_sp_subband),
+            ("subband_inefficiency", self.subband_inefficiency),
+            ("ell_centroid_shift", self.ell_centroid_shift),
+        ];
+        match quantities.iter().find(|(_, v)| !v.is_finite()) {
+            Some(&(quantity, value)) => Err(PhysicsError::NonFinite {
+                quantity,
+                value,
+                ell: self.ell,
+            }),
+            None => Ok(()),
+        }
     }
 }
 

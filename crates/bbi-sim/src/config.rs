@@ -431,6 +431,15 @@ pub enum SimError {
         /// What is wrong.
         reason: String,
     },
+    /// A result is NaN or ±∞: the configuration lies outside what double precision
+    /// resolves (e.g. a noise level of 1e200 μK√s).
+    #[error("{quantity} = {value} is not a finite number; no result is reported for it")]
+    NonFinite {
+        /// The output field (a `points.parquet` or `mc_spectra.parquet` column).
+        quantity: &'static str,
+        /// Its value.
+        value: f64,
+    },
     /// The design matrix is singular or too ill-conditioned to invert.
     #[error(
         "singular design matrix ({n_unknowns} unknowns, condition number {condition_number:e})"
@@ -458,7 +467,9 @@ impl SimError {
                 "bandpass"
             }),
             Self::Io { .. } | Self::Spectrum { .. } => Some("cl_file"),
-            Self::Singular { .. } => None,
+            Self::Physics(PhysicsError::NonFinite { .. })
+            | Self::NonFinite { .. }
+            | Self::Singular { .. } => None,
         }
     }
 }

@@ -3,10 +3,11 @@
 
 use bbi_physics::{Bandpass, Beam, Instrument, KernelModel, PhaseLaw, PhysicsError};
 use bbi_results::{
-    BandShape, KernelKind, P, ParamSet, ReconstructionChoice, ShifterLaw, schema::McScalar,
+    BandShape, KernelKind, P, ParamSet, ReconstructionChoice, ShifterLaw,
+    schema::{McScalar, col},
 };
 
-use crate::{McConfig, McSummary, Reconstruction, SampleCount};
+use crate::{McConfig, McResult, McSummary, Reconstruction, SampleCount, SimError};
 
 /// The analytic band of `bandwidth` and `bandpass`.
 pub fn bandpass(p: &ParamSet) -> Result<Bandpass, PhysicsError> {
@@ -89,5 +90,25 @@ impl McSummary {
             McScalar::PolPowerBias => self.pol_power_bias,
             McScalar::SigmaVisUkSr => self.sigma_vis_uk_sr,
         }
+    }
+}
+
+impl McResult {
+    /// Refuses a result holding NaN or ±∞ (summary scalars and spectrum rows): no such
+    /// number is ever written or printed as a result.
+    pub fn check_finite(&self) -> Result<(), SimError> {
+        let non_finite = |quantity: &'static str, value: f64| {
+            (!value.is_finite()).then_some(SimError::NonFinite { quantity, value })
+        };
+        let summary = McScalar::ALL
+            .iter()
+            .find_map(|s| non_finite(s.name(), self.summary.scalar(*s)));
+        let rows = self.spectra.iter().find_map(|r| {
+            non_finite(col::CL_IN, r.cl_in)
+                .or_else(|| non_finite(col::CL_REC, r.cl_rec))
+                .or_else(|| non_finite(col::REL_ERR, r.rel_err))
+                .or_else(|| non_finite(col::REL_ERR_EXPECTED, r.rel_err_expected))
+        });
+        summary.or(rows).map_or(Ok(()), Err)
     }
 }

@@ -287,5 +287,6 @@ pub fn run(config: &McConfig) -> Result<McResult, SimError> {
     let pipeline = Pipeline::new(config)?;
     let mut result = pipeline.run();
     result.summary.elapsed_s = start.elapsed().as_secs_f64();
+    result.check_finite()?;
     Ok(result)
 }

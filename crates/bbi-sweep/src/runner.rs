@@ -218,6 +218,7 @@ pub fn validate_points(spec: &Spec, shard: Option<Shard>) -> Result<(), SpecErro
                 let param = match &e {
                     bbi_physics::PhysicsError::OutOfRange { parameter, .. } => *parameter,
                     bbi_physics::PhysicsError::Table { .. } => "bandpass",
+                    bbi_physics::PhysicsError::NonFinite { .. } => "",
                 };
                 found.push((id, param, e.to_string()));
             }
