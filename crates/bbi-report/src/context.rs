@@ -13,7 +13,7 @@ pub struct ReportContext {
     pub generated_at: String,
     /// Settings that shaped the headline numbers.
     pub settings: Settings,
-    /// Sections 1–7, in order.
+    /// The sections, in report order.
     pub sections: Vec<Section>,
 }
 
@@ -67,13 +67,6 @@ impl Section {
             figures: Vec::new(),
             code: None,
         }
-    }
-
-    /// A section whose data is absent, with the one-line reason.
-    pub fn absent(number: usize, id: &str, title: &str, why: impl Into<String>) -> Self {
-        let mut s = Self::new(number, id, title);
-        s.absent = Some(why.into());
-        s
     }
 }
 

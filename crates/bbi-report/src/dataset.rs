@@ -217,7 +217,7 @@ impl Dataset {
         Ok(schema.iter_names().map(ToString::to_string).collect())
     }
 
-    fn table_error(&self, table: TableKind, source: PolarsError) -> ReportError {
+    pub(crate) fn table_error(&self, table: TableKind, source: PolarsError) -> ReportError {
         let names: Vec<String> = self
             .files(table)
             .iter()

@@ -7,20 +7,24 @@
 //! templates of `templates/` and [`write_report`] writes `index.html` (self-contained),
 //! `report.md`, the SVGs and optionally `context.json`.
 
+mod builder;
 mod columns;
 mod context;
 mod dataset;
 mod error;
 mod format;
+mod grid;
+mod group;
 mod options;
 mod plot;
 mod render;
 mod sections;
 
+pub use builder::Svg;
 pub use context::{Code, Fact, Figure, ReportContext, Section, Settings, Table};
 pub use dataset::{Dataset, TableKind};
 pub use error::{ReportError, Result};
 pub use options::{Invocation, ReportOptions, utc_now};
 pub use plot::{Axis, Band, HLine, Plot, Rgb, Series, Stroke, palette, render_svg};
 pub use render::{Formats, Templates, write_report};
-pub use sections::{Svg, build};
+pub use sections::build;

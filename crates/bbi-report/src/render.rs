@@ -6,9 +6,9 @@ use std::path::{Path, PathBuf};
 use minijinja::value::Serde;
 use minijinja::{Environment, context};
 
+use crate::builder::Svg;
 use crate::context::ReportContext;
 use crate::error::{ReportError, Result};
-use crate::sections::Svg;
 
 /// The templates, embedded so that the binary works from any directory.
 const EMBEDDED: &[(&str, &str)] = &[

@@ -1,18 +1,19 @@
-//! Section 5: I → polarization leakage vs number of sub-bands, per phase law and
-//! reconstruction (Monte-Carlo scalars of `points.parquet`).
+//! Leakage: I → polarization leakage against the number of sub-bands, per phase law
+//! and design matrix (Monte-Carlo scalars of `points.parquet`).
 
 use polars::prelude::*;
 
-use super::{Builder, group_indices, group_xy};
+use crate::builder::Builder;
 use crate::columns as c;
 use crate::context::{Section, Table};
 use crate::dataset::{TableKind, num};
 use crate::error::Result;
 use crate::format::sig;
+use crate::group::{group_indices, group_xy};
 use crate::plot::{Axis, HLine, Plot, Series, Stroke, palette};
 
 /// Leakage of one (phase law, reconstruction, n_subbands) at the reference configuration.
-pub(crate) struct LeakRow {
+pub(super) struct LeakRow {
     pub phase_law: String,
     /// Empty unless the design matrix was swept.
     pub reconstruction: String,
@@ -30,17 +31,44 @@ impl LeakRow {
     }
 }
 
+/// What the curves vary.
 const FREE: [&str; 3] = [c::PHASE_LAW, c::RECONSTRUCTION, c::N_SUBBANDS];
+
+pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
+    let rows = leak_rows(b)?;
+    if rows.is_empty() {
+        s.absent = Some(
+            "No Monte-Carlo leakage in this dataset (the sweep did not run the mc stage).".into(),
+        );
+        return Ok(());
+    }
+    let threshold = b.opts.leakage_threshold;
+    let matrices = matrices_text(&matrices(b)?);
+    let plot = plot(&rows, threshold);
+    let caption = format!(
+        "Unpolarized input sky: any reconstructed Q, U is leakage. Log scale.{} {}",
+        if matrices.is_empty() {
+            String::new()
+        } else {
+            format!(" Design matrix of each point: {matrices}.")
+        },
+        b.slice_text(&FREE)
+    );
+    b.add_figure(s, "leakage", &plot, caption)?;
+    s.reading = reading(&rows, threshold);
+    s.tables.push(requirement_table(&rows, threshold));
+    Ok(())
+}
 
 /// Leakage rows of the completed MC points, sorted by group then n_subbands; empty
 /// when no point ran the Monte-Carlo.
-pub(crate) fn leak_rows(b: &Builder) -> Result<Vec<LeakRow>> {
+pub(super) fn leak_rows(b: &Builder) -> Result<Vec<LeakRow>> {
     let cols = b.ds.columns(TableKind::Points)?;
     if !cols.iter().any(|n| n == c::LEAKAGE) {
         return Ok(Vec::new());
     }
     // The design matrix names the curves only when it was swept.
-    let by_matrix = b.axes().any(|p| p.name == c::RECONSTRUCTION);
+    let by_matrix = b.grid.axes().any(|p| p.name == c::RECONSTRUCTION);
     let mut keys: Vec<&str> = vec![c::PHASE_LAW];
     if by_matrix {
         keys.push(c::RECONSTRUCTION);
@@ -76,12 +104,17 @@ pub(crate) fn leak_rows(b: &Builder) -> Result<Vec<LeakRow>> {
 /// that leakage (`None` if never), and the lowest leakage reached.
 type Requirement = (String, Option<(f64, f64)>, f64);
 
-/// [`Requirement`] of each group of `rows`.
-pub(crate) fn requirement(rows: &[LeakRow], threshold: f64) -> Vec<Requirement> {
+/// (n_subbands, leakage) of each group of `rows`, in first-seen order.
+fn curves(rows: &[LeakRow]) -> Vec<(String, Vec<(f64, f64)>)> {
     let keys = rows.iter().map(LeakRow::group);
     let n: Vec<f64> = rows.iter().map(|r| r.n_subbands).collect();
     let l: Vec<f64> = rows.iter().map(|r| r.leakage).collect();
     group_xy(keys, &n, &l)
+}
+
+/// [`Requirement`] of each group of `rows`.
+pub(super) fn requirement(rows: &[LeakRow], threshold: f64) -> Vec<Requirement> {
+    curves(rows)
         .into_iter()
         .map(|(group, pts)| {
             let first = pts.iter().copied().find(|p| p.1 < threshold);
@@ -92,7 +125,7 @@ pub(crate) fn requirement(rows: &[LeakRow], threshold: f64) -> Vec<Requirement> 
 }
 
 /// The summary table of [`requirement`].
-pub(crate) fn requirement_table(rows: &[LeakRow], threshold: f64) -> Table {
+pub(super) fn requirement_table(rows: &[LeakRow], threshold: f64) -> Table {
     let mut t = Table::new(
         format!(
             "Smallest number of sub-bands with leakage below {}",
@@ -113,20 +146,20 @@ pub(crate) fn requirement_table(rows: &[LeakRow], threshold: f64) -> Table {
     t
 }
 
-/// "constant law: n = 1 monochromatic; linear law: n = 1 monochromatic, n = 2, 3, 5
-/// extended": the design matrix each curve's points used (`reconstruction` of
-/// `mc_spectra.parquet`, which resolves `auto`); empty without spectra.
-fn matrices_text(b: &Builder) -> Result<String> {
-    if b.axes().any(|p| p.name == c::RECONSTRUCTION) {
-        // Swept: the curves are already one per design matrix.
-        return Ok(String::new());
+/// The design matrix each (phase law, n_subbands) used: `reconstruction` of
+/// `mc_spectra.parquet`, which resolves `auto`. Empty without spectra, or when the
+/// matrix was swept (the curves are then already one per matrix).
+fn matrices(b: &Builder) -> Result<Vec<Matrix>> {
+    if b.grid.axes().any(|p| p.name == c::RECONSTRUCTION) {
+        return Ok(Vec::new());
     }
     let keys = [c::PHASE_LAW, c::N_SUBBANDS];
     let Some(lf) = b.joined(TableKind::McSpectra, &FREE, &keys)? else {
-        return Ok(String::new());
+        return Ok(Vec::new());
     };
+    let t = TableKind::McSpectra;
     let df = b.collect(
-        TableKind::McSpectra,
+        t,
         lf.group_by([
             col(c::PHASE_LAW),
             col(c::RECONSTRUCTION),
@@ -138,91 +171,86 @@ fn matrices_text(b: &Builder) -> Result<String> {
             SortMultipleOptions::default(),
         ),
     )?;
-    let law = b.strs(TableKind::McSpectra, &df, c::PHASE_LAW)?;
-    let recon = b.strs(TableKind::McSpectra, &df, c::RECONSTRUCTION)?;
-    let n = b.f64s(TableKind::McSpectra, &df, c::N_SUBBANDS)?;
+    let law = b.strs(t, &df, c::PHASE_LAW)?;
+    let recon = b.strs(t, &df, c::RECONSTRUCTION)?;
+    let n = b.f64s(t, &df, c::N_SUBBANDS)?;
+    Ok((0..df.height())
+        .map(|i| Matrix {
+            phase_law: law[i].clone(),
+            reconstruction: recon[i].clone(),
+            n_subbands: n[i],
+        })
+        .collect())
+}
+
+/// The design matrix of one (phase law, n_subbands).
+struct Matrix {
+    phase_law: String,
+    reconstruction: String,
+    n_subbands: f64,
+}
+
+/// "constant law: n = 1 monochromatic; linear law: n = 1 monochromatic, n = 2, 3, 5
+/// extended".
+fn matrices_text(matrices: &[Matrix]) -> String {
     let mut groups = Vec::new();
-    for (l, rows) in group_indices(law.iter().cloned()) {
+    for (law, rows) in group_indices(matrices.iter().map(|m| &m.phase_law)) {
         // Consecutive n with the same matrix share one entry.
-        let mut runs: Vec<(String, Vec<String>)> = Vec::new();
-        for i in rows {
+        let mut runs: Vec<(&str, Vec<String>)> = Vec::new();
+        for m in rows.into_iter().map(|i| &matrices[i]) {
+            let n = sig(m.n_subbands, 3);
             match runs.last_mut() {
-                Some((m, ns)) if *m == recon[i] => ns.push(sig(n[i], 3)),
-                _ => runs.push((recon[i].clone(), vec![sig(n[i], 3)])),
+                Some((r, ns)) if *r == m.reconstruction => ns.push(n),
+                _ => runs.push((&m.reconstruction, vec![n])),
             }
         }
         let runs: Vec<String> = runs
             .into_iter()
             .map(|(m, ns)| format!("n = {} {m}", ns.join(", ")))
             .collect();
-        groups.push(format!("{l} law: {}", runs.join(", ")));
+        groups.push(format!("{law} law: {}", runs.join(", ")));
     }
-    Ok(groups.join("; "))
+    groups.join("; ")
 }
 
-pub(crate) fn section(b: &mut Builder) -> Result<Section> {
-    const TITLE: &str = "Leakage";
-    let rows = leak_rows(b)?;
-    if rows.is_empty() {
-        return Ok(Section::absent(
-            5,
-            "leakage",
-            TITLE,
-            "No Monte-Carlo leakage in this dataset (the sweep did not run the mc stage).",
-        ));
-    }
-    let thr = b.opts.leakage_threshold;
-    let matrices = matrices_text(b)?;
-    let mut s = Section::new(5, "leakage", TITLE);
+/// Leakage against n_subbands, one curve per group, the threshold dashed.
+fn plot(rows: &[LeakRow], threshold: f64) -> Plot {
     let mut plot = Plot::new(
         "I → polarization leakage vs number of sub-bands",
         Axis::integer("number of virtual sub-bands n"),
         Axis::log("leakage rms(V_Q, V_U) / rms(V_I)"),
     );
-    let keys = rows.iter().map(LeakRow::group);
-    let n: Vec<f64> = rows.iter().map(|r| r.n_subbands).collect();
-    let l: Vec<f64> = rows.iter().map(|r| r.leakage).collect();
-    for (i, (group, pts)) in group_xy(keys, &n, &l).into_iter().enumerate() {
-        plot.series
-            .push(Series::line(group, palette(i), Stroke::Solid, pts).with_markers(4));
-    }
+    plot.series = curves(rows)
+        .into_iter()
+        .enumerate()
+        .map(|(i, (group, pts))| {
+            Series::line(group, palette(i), Stroke::Solid, pts).with_markers(4)
+        })
+        .collect();
     plot.hlines.push(HLine {
-        label: format!("threshold {}", sig(thr, 3)),
-        y: thr,
+        label: format!("threshold {}", sig(threshold, 3)),
+        y: threshold,
         color: palette(2),
         shade_below: false,
     });
-    b.add_figure(
-        &mut s,
-        "leakage",
-        &plot,
-        format!(
-            "Unpolarized input sky: any reconstructed Q, U is leakage. Log scale.{} {}",
-            if matrices.is_empty() {
-                String::new()
-            } else {
-                format!(" Design matrix of each point: {matrices}.")
-            },
-            b.slice_text(&FREE)
-        ),
-    )?;
-    let req = requirement(&rows, thr);
-    let parts: Vec<String> = req
+    plot
+}
+
+fn reading(rows: &[LeakRow], threshold: f64) -> String {
+    let parts: Vec<String> = requirement(rows, threshold)
         .iter()
         .map(|(group, first, lowest)| match first {
             Some((n, l)) => format!("{group}: n = {} (leakage {})", sig(*n, 3), sig(*l, 3)),
             None => format!("{group}: never (lowest {})", sig(*lowest, 3)),
         })
         .collect();
-    s.reading = format!(
+    format!(
         "With an unpolarized sky the instrument should report no polarization at all; whatever \
          it reports is intensity leaking into polarization, in units of the intensity signal. \
          Phase shifters whose phase changes with frequency (linear law) leak when the \
          reconstruction assumes one frequency; modelling the band as sub-bands removes it. \
          Sub-bands needed to get below {}: {}.",
-        sig(thr, 3),
+        sig(threshold, 3),
         parts.join("; ")
-    );
-    s.tables.push(requirement_table(&rows, thr));
-    Ok(s)
+    )
 }

@@ -1,41 +1,106 @@
-//! Section 6: Monte-Carlo validation, reconstructed vs input spectra and relative errors
-//! with the sample-variance bands (paper Figs. 5–7), for every MC point.
+//! Monte-Carlo validation: reconstructed against input spectra and relative errors with
+//! the sample-variance bands (paper Figs. 5–7), for every MC point.
 
 use polars::prelude::*;
 
-use super::{Builder, group_indices};
+use crate::builder::Builder;
 use crate::columns as c;
 use crate::context::{Fact, Section, Table};
 use crate::dataset::{TableKind, num};
 use crate::error::Result;
 use crate::format::sig;
+use crate::group::group_indices;
 use crate::plot::{Axis, Band, Plot, Series, Stroke, palette};
 
 /// A bin this many expected σ off is a bias, not sample variance (p ≈ 6e-5 per bin).
 const OUTLIER_SIGMA: f64 = 4.0;
 
-pub(crate) fn section(b: &mut Builder) -> Result<Section> {
-    const TITLE: &str = "Monte-Carlo validation";
-    let axes: Vec<String> = b.axes().map(|p| p.name.clone()).collect();
-    let keep: Vec<&str> = axes.iter().map(String::as_str).collect();
+pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
+    let Some(rows) = rows(b)? else {
+        s.absent = Some(
+            "No Monte-Carlo spectra in this dataset (the sweep did not run the mc stage).".into(),
+        );
+        return Ok(());
+    };
+    let runs = runs(&rows);
+    if runs.is_empty() {
+        s.absent = Some("No completed point has Monte-Carlo spectra.".into());
+        return Ok(());
+    }
+    for run in &runs {
+        let config_note = if run.config.is_empty() {
+            String::new()
+        } else {
+            format!(" {}.", run.config)
+        };
+        let slug = format!("p{}-{}", run.point, run.reconstruction);
+        b.add_figure(
+            s,
+            &format!("{slug}-spectra"),
+            &spectra_plot(run),
+            format!("Lines: input spectra; dots: Monte-Carlo reconstruction.{config_note}"),
+        )?;
+        let (errors, clip_note) = error_plot(run);
+        b.add_figure(
+            s,
+            &format!("{slug}-relerr"),
+            &errors,
+            format!(
+                "Green and yellow bands: expected 1σ and 2σ sample-variance scatter.{clip_note}\
+                 {config_note}"
+            ),
+        )?;
+    }
+    s.facts.push(Fact::new(
+        "Monte-Carlo runs (point × reconstruction)",
+        runs.len(),
+    ));
+    let flagged: Vec<Flagged> = runs.iter().filter_map(flag).collect();
+    s.reading = format!(
+        "Each Monte-Carlo point simulates skies, observes them with the bolometric \
+         interferometer, reconstructs the visibilities and re-estimates the power spectra. A \
+         faithful instrument and reconstruction give relative errors that scatter inside the \
+         green band (1σ, set by the finite number of simulated skies) and leave the yellow band \
+         (2σ) rarely. {}",
+        bias_text(&flagged, b.opts.leakage_threshold)
+    );
+    s.tables.push(summary_table(&runs));
+    Ok(())
+}
+
+/// The rows of `mc_spectra.parquet` for the completed points, as columns.
+struct Rows {
+    point: Vec<String>,
+    reconstruction: Vec<String>,
+    spectrum: Vec<String>,
+    ell: Vec<f64>,
+    cl_in: Vec<f64>,
+    cl_rec: Vec<f64>,
+    rel: Vec<f64>,
+    expected: Vec<f64>,
+    /// The point's I → P leakage (NaN when not recorded).
+    leakage: Vec<f64>,
+    /// The swept parameters that differ between rows, with their values.
+    varying: Vec<(String, Vec<String>)>,
+}
+
+/// [`Rows`] sorted by point, reconstruction, spectrum and ℓ; `None` without the table.
+fn rows(b: &Builder) -> Result<Option<Rows>> {
+    let axes: Vec<&str> = b.grid.axes().map(|p| p.name.as_str()).collect();
     let has_leakage =
         b.ds.columns(TableKind::Points)?
             .iter()
             .any(|n| n == c::LEAKAGE);
-    let mut joined_cols = keep.clone();
+    let mut keep = axes.clone();
     if has_leakage {
-        joined_cols.push(c::LEAKAGE);
+        keep.push(c::LEAKAGE);
     }
-    let Some(lf) = b.joined_with(TableKind::McSpectra, b.ok_points()?, &joined_cols)? else {
-        return Ok(Section::absent(
-            6,
-            "mc",
-            TITLE,
-            "No Monte-Carlo spectra in this dataset (the sweep did not run the mc stage).",
-        ));
+    let Some(lf) = b.joined_with(TableKind::McSpectra, b.ok_points()?, &keep)? else {
+        return Ok(None);
     };
+    let t = TableKind::McSpectra;
     let df = b.collect(
-        TableKind::McSpectra,
+        t,
         lf.sort(
             [c::POINT_ID, c::RECONSTRUCTION, c::SPECTRUM, c::ELL],
             SortMultipleOptions::default(),
@@ -48,36 +113,199 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
             num(c::REL_ERR_EXPECTED),
         ]),
     )?;
-    let mut s = Section::new(6, "mc", TITLE);
-    if df.height() == 0 {
-        s.absent = Some("No completed point has Monte-Carlo spectra.".into());
-        return Ok(s);
-    }
-    let t = TableKind::McSpectra;
-    let id = b.strs(t, &df, c::POINT_ID)?;
-    let recon = b.strs(t, &df, c::RECONSTRUCTION)?;
-    let spectrum = b.strs(t, &df, c::SPECTRUM)?;
-    let ell = b.f64s(t, &df, c::ELL)?;
-    let cl_in = b.f64s(t, &df, c::CL_IN)?;
-    let cl_rec = b.f64s(t, &df, c::CL_REC)?;
-    let rel = b.f64s(t, &df, c::REL_ERR)?;
-    let expected = b.f64s(t, &df, c::REL_ERR_EXPECTED)?;
-    let leakage = if has_leakage {
-        b.f64s(t, &df, c::LEAKAGE)?
-    } else {
-        vec![f64::NAN; df.height()]
-    };
-    let threshold = b.opts.leakage_threshold;
     // Describe each run by the swept parameters that differ between MC runs.
-    let mut varying: Vec<(&str, Vec<String>)> = Vec::new();
-    for k in &keep {
-        let values = b.strs(t, &df, k)?;
+    let mut varying = Vec::new();
+    for name in axes {
+        let values = b.strs(t, &df, name)?;
         if values.iter().any(|v| *v != values[0]) {
-            varying.push((k, values));
+            varying.push((name.to_string(), values));
+        }
+    }
+    Ok(Some(Rows {
+        point: b.strs(t, &df, c::POINT_ID)?,
+        reconstruction: b.strs(t, &df, c::RECONSTRUCTION)?,
+        spectrum: b.strs(t, &df, c::SPECTRUM)?,
+        ell: b.f64s(t, &df, c::ELL)?,
+        cl_in: b.f64s(t, &df, c::CL_IN)?,
+        cl_rec: b.f64s(t, &df, c::CL_REC)?,
+        rel: b.f64s(t, &df, c::REL_ERR)?,
+        expected: b.f64s(t, &df, c::REL_ERR_EXPECTED)?,
+        leakage: if has_leakage {
+            b.f64s(t, &df, c::LEAKAGE)?
+        } else {
+            vec![f64::NAN; df.height()]
+        },
+        varying,
+    }))
+}
+
+/// One Monte-Carlo run: a point reconstructed with one design matrix.
+struct Run {
+    point: String,
+    reconstruction: String,
+    /// `fwhm_deg = 15, phase_law = linear`: what differs between runs (may be empty).
+    config: String,
+    leakage: f64,
+    /// In [`spectrum_rank`] order.
+    spectra: Vec<Spectrum>,
+}
+
+/// One spectrum of a run, per ℓ bin.
+struct Spectrum {
+    name: String,
+    ell: Vec<f64>,
+    cl_in: Vec<f64>,
+    cl_rec: Vec<f64>,
+    rel: Vec<f64>,
+    expected: Vec<f64>,
+}
+
+impl Spectrum {
+    fn of(rows: &Rows, name: String, idx: &[usize]) -> Self {
+        let pick = |v: &[f64]| idx.iter().map(|&i| v[i]).collect();
+        Self {
+            name,
+            ell: pick(&rows.ell),
+            cl_in: pick(&rows.cl_in),
+            cl_rec: pick(&rows.cl_rec),
+            rel: pick(&rows.rel),
+            expected: pick(&rows.expected),
         }
     }
 
-    let mut summary = Table::new(
+    /// `(ℓ, y)` of a column.
+    fn points(&self, y: &[f64]) -> Vec<(f64, f64)> {
+        self.ell.iter().copied().zip(y.iter().copied()).collect()
+    }
+
+    /// |relative error| in units of the expected σ, per bin.
+    fn ratios(&self) -> Vec<f64> {
+        self.rel
+            .iter()
+            .zip(&self.expected)
+            .map(|(r, e)| r.abs() / e)
+            .collect()
+    }
+}
+
+/// The runs of `rows`, in row order.
+fn runs(rows: &Rows) -> Vec<Run> {
+    let keys =
+        (0..rows.point.len()).map(|i| (rows.point[i].clone(), rows.reconstruction[i].clone()));
+    group_indices(keys)
+        .into_iter()
+        .map(|((point, reconstruction), idx)| {
+            let first = idx[0];
+            let mut spectra: Vec<Spectrum> =
+                group_indices(idx.iter().map(|&i| rows.spectrum[i].clone()))
+                    .into_iter()
+                    .map(|(name, local)| {
+                        let at: Vec<usize> = local.into_iter().map(|j| idx[j]).collect();
+                        Spectrum::of(rows, name, &at)
+                    })
+                    .collect();
+            spectra.sort_by_key(|sp| spectrum_rank(&sp.name));
+            Run {
+                point,
+                reconstruction,
+                config: rows
+                    .varying
+                    .iter()
+                    .map(|(k, v)| format!("{k} = {}", v[first]))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+                leakage: rows.leakage[first],
+                spectra,
+            }
+        })
+        .collect()
+}
+
+/// Input spectra as lines, reconstructed ones as dots (log scale when all are positive).
+fn spectra_plot(run: &Run) -> Plot {
+    let positive = run.spectra.iter().all(|sp| {
+        sp.cl_in
+            .iter()
+            .zip(&sp.cl_rec)
+            .all(|(i, r)| *i > 0.0 && *r > 0.0)
+    });
+    let mut plot = Plot::new(
+        format!(
+            "Point {} ({}): input and reconstructed spectra",
+            run.point, run.reconstruction
+        ),
+        Axis::linear("multipole ℓ"),
+        if positive {
+            Axis::log("C_ℓ (μK²)")
+        } else {
+            Axis::linear("C_ℓ (μK²)")
+        },
+    );
+    for (k, sp) in run.spectra.iter().enumerate() {
+        let color = palette(k);
+        plot.series.push(Series::line(
+            format!("{} input", sp.name),
+            color,
+            Stroke::Solid,
+            sp.points(&sp.cl_in),
+        ));
+        plot.series.push(
+            Series::line(
+                format!("{} reconstructed", sp.name),
+                color,
+                Stroke::None,
+                sp.points(&sp.cl_rec),
+            )
+            .with_markers(4),
+        );
+    }
+    plot
+}
+
+/// Relative errors over the 1σ and 2σ bands, clipped when far beyond them; returns the
+/// caption's clipping note.
+fn error_plot(run: &Run) -> (Plot, String) {
+    let mut plot = Plot::new(
+        format!(
+            "Point {} ({}): relative error",
+            run.point, run.reconstruction
+        ),
+        Axis::linear("multipole ℓ"),
+        Axis::linear("(Ĉ_ℓ − C_ℓ) / C_ℓ"),
+    );
+    for (k, sp) in run.spectra.iter().enumerate() {
+        plot.series.push(
+            Series::line(
+                sp.name.clone(),
+                palette(k),
+                Stroke::Dotted,
+                sp.points(&sp.rel),
+            )
+            .with_markers(4),
+        );
+    }
+    // σ per ℓ: the expected scatter of the first spectrum (1/√N_maps, the same for all).
+    let sigma: Vec<(f64, f64)> = run
+        .spectra
+        .first()
+        .map(|sp| sp.points(&sp.expected))
+        .unwrap_or_default();
+    plot.bands.push(Band {
+        label: "±2σ".into(),
+        color: palette(5),
+        points: sigma.iter().map(|&(l, e)| (l, -2.0 * e, 2.0 * e)).collect(),
+    });
+    plot.bands.push(Band {
+        label: "±1σ".into(),
+        color: palette(4),
+        points: sigma.iter().map(|&(l, e)| (l, -e, e)).collect(),
+    });
+    let note = clip_to_bands(&mut plot, &sigma);
+    (plot, note)
+}
+
+fn summary_table(runs: &[Run]) -> Table {
+    let mut t = Table::new(
         "Relative errors per point and spectrum, in units of the expected 1σ scatter",
         &[
             "point",
@@ -88,137 +316,45 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
             "ℓ bins within 2σ",
         ],
     );
-    let mut flagged = Vec::new();
-    let runs = group_indices((0..df.height()).map(|i| (id[i].clone(), recon[i].clone())));
-    for ((pid, rec), rows) in &runs {
-        let first = rows[0];
-        let config = varying
-            .iter()
-            .map(|(k, v)| format!("{k} = {}", v[first]))
-            .collect::<Vec<_>>()
-            .join(", ");
-        let mut spectra: Vec<(String, Vec<usize>)> =
-            group_indices(rows.iter().map(|&i| spectrum[i].clone()))
-                .into_iter()
-                .map(|(name, local)| (name, local.into_iter().map(|j| rows[j]).collect()))
-                .collect();
-        spectra.sort_by_key(|(name, _)| spectrum_rank(name));
-        let positive = rows.iter().all(|&i| cl_in[i] > 0.0 && cl_rec[i] > 0.0);
-        let mut cls = Plot::new(
-            format!("Point {pid} ({rec}): input and reconstructed spectra"),
-            Axis::linear("multipole ℓ"),
-            if positive {
-                Axis::log("C_ℓ (μK²)")
-            } else {
-                Axis::linear("C_ℓ (μK²)")
-            },
-        );
-        let mut errs = Plot::new(
-            format!("Point {pid} ({rec}): relative error"),
-            Axis::linear("multipole ℓ"),
-            Axis::linear("(Ĉ_ℓ − C_ℓ) / C_ℓ"),
-        );
-        let mut biased = Vec::new();
-        for (k, (name, idx)) in spectra.iter().enumerate() {
-            let color = palette(k);
-            cls.series.push(Series::line(
-                format!("{name} input"),
-                color,
-                Stroke::Solid,
-                idx.iter().map(|&i| (ell[i], cl_in[i])).collect(),
-            ));
-            cls.series.push(
-                Series::line(
-                    format!("{name} reconstructed"),
-                    color,
-                    Stroke::None,
-                    idx.iter().map(|&i| (ell[i], cl_rec[i])).collect(),
-                )
-                .with_markers(4),
-            );
-            errs.series.push(
-                Series::line(
-                    name.clone(),
-                    color,
-                    Stroke::Dotted,
-                    idx.iter().map(|&i| (ell[i], rel[i])).collect(),
-                )
-                .with_markers(4),
-            );
-            let ratios: Vec<f64> = idx.iter().map(|&i| rel[i].abs() / expected[i]).collect();
-            let max = ratios.iter().copied().fold(0.0, f64::max);
+    for run in runs {
+        for sp in &run.spectra {
+            let ratios = sp.ratios();
             let within = ratios.iter().filter(|r| **r <= 2.0).count();
-            if max > OUTLIER_SIGMA {
-                biased.push(name.clone());
-            }
-            summary.rows.push(vec![
-                pid.clone(),
-                config.clone(),
-                rec.clone(),
-                name.clone(),
-                sig(max, 3),
+            t.rows.push(vec![
+                run.point.clone(),
+                run.config.clone(),
+                run.reconstruction.clone(),
+                sp.name.clone(),
+                sig(max_ratio(&ratios), 3),
                 format!("{within}/{}", ratios.len()),
             ]);
         }
-        if !biased.is_empty() {
-            flagged.push(Flagged {
-                text: format!("point {pid} ({rec}: {}", biased.join(", ")),
-                leakage: leakage[first],
-                polarization: biased.iter().any(|n| n != "TT"),
-            });
-        }
-        // σ per ℓ: the expected scatter of the first spectrum (1/√N_maps, the same for all).
-        let sigma: Vec<(f64, f64)> = spectra
-            .first()
-            .map(|(_, idx)| idx.iter().map(|&i| (ell[i], expected[i])).collect())
-            .unwrap_or_default();
-        errs.bands.push(Band {
-            label: "±2σ".into(),
-            color: palette(5),
-            points: sigma.iter().map(|&(l, e)| (l, -2.0 * e, 2.0 * e)).collect(),
-        });
-        errs.bands.push(Band {
-            label: "±1σ".into(),
-            color: palette(4),
-            points: sigma.iter().map(|&(l, e)| (l, -e, e)).collect(),
-        });
-        let config_note = if config.is_empty() {
-            String::new()
-        } else {
-            format!(" {config}.")
-        };
-        let clip_note = clip_to_bands(&mut errs, &sigma);
-        let slug = format!("p{pid}-{rec}");
-        b.add_figure(
-            &mut s,
-            &format!("{slug}-spectra"),
-            &cls,
-            format!("Lines: input spectra; dots: Monte-Carlo reconstruction.{config_note}"),
-        )?;
-        b.add_figure(
-            &mut s,
-            &format!("{slug}-relerr"),
-            &errs,
-            format!(
-                "Green and yellow bands: expected 1σ and 2σ sample-variance scatter.{clip_note}\
-                 {config_note}"
-            ),
-        )?;
     }
-    s.facts.push(Fact::new(
-        "Monte-Carlo runs (point × reconstruction)",
-        runs.len(),
-    ));
-    s.reading = format!(
-        "Each Monte-Carlo point simulates skies, observes them with the bolometric \
-         interferometer, reconstructs the visibilities and re-estimates the power spectra. A \
-         faithful instrument and reconstruction give relative errors that scatter inside the \
-         green band (1σ, set by the finite number of simulated skies) and leave the yellow band \
-         (2σ) rarely. {}",
-        bias_text(&flagged, threshold)
-    );
-    s.tables.push(summary);
-    Ok(s)
+    t
+}
+
+fn max_ratio(ratios: &[f64]) -> f64 {
+    ratios.iter().copied().fold(0.0, f64::max)
+}
+
+/// The run's spectra with a bin beyond [`OUTLIER_SIGMA`], if any.
+fn flag(run: &Run) -> Option<Flagged> {
+    let biased: Vec<&str> = run
+        .spectra
+        .iter()
+        .filter(|sp| max_ratio(&sp.ratios()) > OUTLIER_SIGMA)
+        .map(|sp| sp.name.as_str())
+        .collect();
+    (!biased.is_empty()).then(|| Flagged {
+        text: format!(
+            "point {} ({}: {}",
+            run.point,
+            run.reconstruction,
+            biased.join(", ")
+        ),
+        leakage: run.leakage,
+        polarization: biased.iter().any(|n| *n != "TT"),
+    })
 }
 
 /// TT, EE, BB first (the paper's order), then the cross spectra, then anything else.

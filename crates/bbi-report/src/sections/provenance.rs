@@ -1,77 +1,111 @@
-//! Section 7: provenance (file metadata, the spec, the sweep's runs from `sweep.json`,
-//! the report's own command line, wall-time statistics).
+//! Provenance: file metadata, the spec, the sweep's runs from `sweep.json`, the
+//! report's own command line, wall-time statistics.
+
+use std::path::PathBuf;
 
 use bbi_sweep::{Manifest, RunRecord};
 
-use super::Builder;
+use crate::builder::Builder;
 use crate::columns as c;
 use crate::context::{Code, Fact, Section, Table};
 use crate::dataset::{TableKind, num};
 use crate::error::Result;
 use crate::format::sig;
+use crate::options::Invocation;
 use bbi_sweep::rfc3339_utc;
 
 /// Longest metadata value shown in the table (the spec has its own block).
 const MAX_VALUE_CHARS: usize = 160;
 
-pub(crate) fn section(b: &mut Builder) -> Result<Section> {
-    let mut s = Section::new(7, "provenance", "Provenance");
-    let meta = |key: &str| b.ds.meta(key).unwrap_or("not recorded").to_string();
-    s.facts.push(Fact::new("Sweep", b.sweep_name()));
-    s.facts
-        .push(Fact::new("bbi version (sweep)", meta(c::META_VERSION)));
-    s.facts
-        .push(Fact::new("git sha (sweep)", meta(c::META_GIT_SHA)));
-    s.facts.push(Fact::new(
-        "Spec hash",
-        match b.ds.spec_hashes.len() {
-            0 => "not recorded".to_string(),
-            1 => b.ds.spec_hashes[0].clone(),
-            _ => format!(
-                "MIXED: {} (the folders hold different sweeps)",
-                b.ds.spec_hashes.join(", ")
-            ),
-        },
-    ));
-    s.facts
-        .push(Fact::new("Schema version", meta(c::META_SCHEMA_VERSION)));
-    s.facts.push(Fact::new(
-        "Results",
-        format!(
-            "{} ({} part{})",
-            b.ds.roots
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect::<Vec<_>>()
-                .join(", "),
-            b.ds.parts.len(),
-            if b.ds.parts.len() == 1 {
-                ""
-            } else {
-                "s, sharded"
-            }
-        ),
-    ));
-    s.facts.push(Fact::new(
-        "Tables written",
-        b.ds.written_at
-            .map_or_else(|| "unknown".to_string(), rfc3339_utc),
-    ));
-    let runs = recorded_runs(b, &mut s);
-    let has_runs = runs.is_some();
-    let inv = &b.opts.invocation;
-    s.facts.push(Fact::new("Report command", &inv.command_line));
-    s.facts
-        .push(Fact::new("Report generated", &inv.generated_at));
-    s.facts
-        .push(Fact::new("Threads on the report machine", inv.threads));
-    s.facts
-        .push(Fact::new("bbi-report version", env!("CARGO_PKG_VERSION")));
-
+pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
+    let (runs, run_notes) = recorded_runs(&b.ds.parts);
+    s.facts = dataset_facts(b);
+    s.facts.extend(run_notes);
+    s.facts.extend(report_facts(&b.opts.invocation));
+    s.reading = reading(runs.is_some());
     if let Some(runs) = runs {
         s.tables.push(runs_table(runs));
     }
+    s.tables.extend(wall_time_table(&wall_times(b)?));
+    s.tables.extend(metadata_table(&b.ds.metadata));
+    s.code = b.ds.meta(c::META_SPEC).map(spec_block);
+    Ok(())
+}
 
+/// Where the tables come from and what wrote them.
+fn dataset_facts(b: &Builder) -> Vec<Fact> {
+    let ds = b.ds;
+    let meta = |key: &str| ds.meta(key).unwrap_or("not recorded").to_string();
+    let spec_hash = match ds.spec_hashes.len() {
+        0 => "not recorded".to_string(),
+        1 => ds.spec_hashes[0].clone(),
+        _ => format!(
+            "MIXED: {} (the folders hold different sweeps)",
+            ds.spec_hashes.join(", ")
+        ),
+    };
+    let roots: Vec<String> = ds.roots.iter().map(|p| p.display().to_string()).collect();
+    let parts = if ds.parts.len() == 1 {
+        ""
+    } else {
+        "s, sharded"
+    };
+    vec![
+        Fact::new("Sweep", b.sweep_name()),
+        Fact::new("bbi version (sweep)", meta(c::META_VERSION)),
+        Fact::new("git sha (sweep)", meta(c::META_GIT_SHA)),
+        Fact::new("Spec hash", spec_hash),
+        Fact::new("Schema version", meta(c::META_SCHEMA_VERSION)),
+        Fact::new(
+            "Results",
+            format!("{} ({} part{parts})", roots.join(", "), ds.parts.len()),
+        ),
+        Fact::new(
+            "Tables written",
+            ds.written_at
+                .map_or_else(|| "unknown".to_string(), rfc3339_utc),
+        ),
+    ]
+}
+
+/// How this report was made.
+fn report_facts(inv: &Invocation) -> Vec<Fact> {
+    vec![
+        Fact::new("Report command", &inv.command_line),
+        Fact::new("Report generated", &inv.generated_at),
+        Fact::new("Threads on the report machine", inv.threads),
+        Fact::new("bbi-report version", env!("CARGO_PKG_VERSION")),
+    ]
+}
+
+/// The runs recorded in the parts' `sweep.json`, or `None` when no part has one (tables
+/// written by other tools); and facts stating unreadable manifests, and manifests older
+/// than run records.
+fn recorded_runs(parts: &[PathBuf]) -> (Option<Vec<RunRecord>>, Vec<Fact>) {
+    let mut runs = Vec::new();
+    let mut notes = Vec::new();
+    let mut found = false;
+    for part in parts {
+        match Manifest::read(part) {
+            Ok(Some(m)) => {
+                found = true;
+                runs.extend(m.runs);
+            }
+            Ok(None) => {}
+            Err(e) => notes.push(Fact::new("Sweep runs", format!("unreadable: {e}"))),
+        }
+    }
+    if found && runs.is_empty() {
+        notes.push(Fact::new(
+            "Sweep runs",
+            "not recorded (sweep.json predates run records)",
+        ));
+    }
+    ((!runs.is_empty()).then_some(runs), notes)
+}
+
+/// The finite wall times of every point (s), sorted.
+fn wall_times(b: &Builder) -> Result<Vec<f64>> {
     let df = b.collect(
         TableKind::Points,
         b.ds.points()?.select([num(c::ELAPSED_S)]),
@@ -82,100 +116,85 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
         .filter(|x| x.is_finite())
         .collect();
     secs.sort_by(f64::total_cmp);
-    if !secs.is_empty() {
-        let q = |p: f64| secs[((secs.len() - 1) as f64 * p).round() as usize];
-        let total: f64 = secs.iter().sum();
-        let mut t = Table::new(
-            "Wall time per point (s)",
-            &[
-                "points",
-                "total",
-                "min",
-                "median",
-                "mean",
-                "95th percentile",
-                "max",
-            ],
-        );
-        t.rows.push(vec![
-            secs.len().to_string(),
-            sig(total, 4),
-            sig(secs[0], 3),
-            sig(q(0.5), 3),
-            sig(total / secs.len() as f64, 3),
-            sig(q(0.95), 3),
-            sig(secs[secs.len() - 1], 3),
-        ]);
-        s.tables.push(t);
-    }
+    Ok(secs)
+}
 
+/// Statistics of the sorted wall times; `None` when there are none.
+fn wall_time_table(secs: &[f64]) -> Option<Table> {
+    let (first, last) = (secs.first()?, secs.last()?);
+    let q = |p: f64| secs[((secs.len() - 1) as f64 * p).round() as usize];
+    let total: f64 = secs.iter().sum();
+    let mut t = Table::new(
+        "Wall time per point (s)",
+        &[
+            "points",
+            "total",
+            "min",
+            "median",
+            "mean",
+            "95th percentile",
+            "max",
+        ],
+    );
+    t.rows.push(vec![
+        secs.len().to_string(),
+        sig(total, 4),
+        sig(*first, 3),
+        sig(q(0.5), 3),
+        sig(total / secs.len() as f64, 3),
+        sig(q(0.95), 3),
+        sig(*last, 3),
+    ]);
+    Some(t)
+}
+
+/// The file metadata but the spec (it has its own block) and ARROW:schema (the writer's
+/// binary schema encoding), long values cut; `None` when nothing is left.
+fn metadata_table(metadata: &[(String, String)]) -> Option<Table> {
     let mut t = Table::new("File metadata of points.parquet", &["key", "value"]);
-    // The spec has its own block; ARROW:schema is the writer's binary schema encoding.
-    let shown_keys =
-        b.ds.metadata
-            .iter()
-            .filter(|(k, _)| k != c::META_SPEC && !k.starts_with("ARROW:"));
-    for (k, v) in shown_keys {
-        let shown: String = v.chars().take(MAX_VALUE_CHARS).collect();
-        let ellipsis = if v.chars().count() > MAX_VALUE_CHARS {
-            "…"
-        } else {
-            ""
-        };
-        t.rows.push(vec![k.clone(), format!("{shown}{ellipsis}")]);
-    }
-    if !t.rows.is_empty() {
-        s.tables.push(t);
-    }
-    s.code = b.ds.meta(c::META_SPEC).map(|spec| Code {
+    t.rows = metadata
+        .iter()
+        .filter(|(k, _)| k != c::META_SPEC && !k.starts_with("ARROW:"))
+        .map(|(k, v)| {
+            let shown: String = v.chars().take(MAX_VALUE_CHARS).collect();
+            let ellipsis = if v.chars().count() > MAX_VALUE_CHARS {
+                "…"
+            } else {
+                ""
+            };
+            vec![k.clone(), format!("{shown}{ellipsis}")]
+        })
+        .collect();
+    (!t.rows.is_empty()).then_some(t)
+}
+
+/// The spec, pretty-printed when it is JSON.
+fn spec_block(spec: &str) -> Code {
+    Code {
         label: "Normalized sweep specification".to_string(),
         text: serde_json::from_str::<serde_json::Value>(spec)
             .ok()
             .and_then(|v| serde_json::to_string_pretty(&v).ok())
             .unwrap_or_else(|| spec.to_string()),
-    });
-    s.reading = "Every number in this report was read from the Parquet tables of the results \
-                 folder listed here; nothing was recomputed. The spec hash identifies the exact \
-                 sweep definition, and the git sha the code that ran it: re-running that code on \
-                 this spec reproduces the tables bit for bit, whatever the number of threads or \
-                 shards."
+    }
+}
+
+fn reading(has_runs: bool) -> String {
+    let mut text = "Every number in this report was read from the Parquet tables of the results \
+                    folder listed here; nothing was recomputed. The spec hash identifies the exact \
+                    sweep definition, and the git sha the code that ran it: re-running that code on \
+                    this spec reproduces the tables bit for bit, whatever the number of threads or \
+                    shards."
         .to_string();
     if has_runs {
-        s.reading.push_str(
+        text.push_str(
             " The runs table lists each `bbi sweep` that computed points into the folder \
              (the first run, every --resume, every shard): when it started, on which machine \
              and how many threads, how long it took. The report command is only the one \
              that rendered this page.",
         );
     }
-    Ok(s)
-}
-
-/// The runs recorded in the parts' `sweep.json`, or `None` when no part has one (tables
-/// written by other tools). Unreadable manifests, and manifests older than run
-/// records, are stated as facts.
-fn recorded_runs(b: &Builder, s: &mut Section) -> Option<Vec<RunRecord>> {
-    let mut runs = Vec::new();
-    let mut found = false;
-    for part in &b.ds.parts {
-        match Manifest::read(part) {
-            Ok(Some(m)) => {
-                found = true;
-                runs.extend(m.runs);
-            }
-            Ok(None) => {}
-            Err(e) => s
-                .facts
-                .push(Fact::new("Sweep runs", format!("unreadable: {e}"))),
-        }
-    }
-    if found && runs.is_empty() {
-        s.facts.push(Fact::new(
-            "Sweep runs",
-            "not recorded (sweep.json predates run records)",
-        ));
-    }
-    (!runs.is_empty()).then_some(runs)
+    text
 }
 
 /// One row per run, oldest first.

@@ -1,30 +1,69 @@
-//! Section 1: the grid swept, point counts and the headline design numbers.
+//! Summary: the grid swept, point counts and the headline design numbers.
 
 use polars::prelude::*;
 
-use super::{Builder, Dim, leakage, smearing};
+use super::ell::at_ell;
+use super::leakage::{self, LeakRow};
+use super::optimum::{self, Optimum};
+use crate::builder::Builder;
 use crate::columns as c;
 use crate::context::{Fact, Section, Table};
 use crate::dataset::TableKind;
 use crate::error::Result;
 use crate::format::{pct, sig};
+use crate::grid::{Dim, Grid, nearest};
 
 /// Failed points listed individually (the rest are counted).
 const MAX_FAILURES: u32 = 20;
 
-pub(crate) fn section(b: &mut Builder) -> Result<Section> {
-    let mut s = Section::new(1, "summary", "Summary");
-    let points = b.ds.points()?;
-    let counts = b.collect(
+pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
+    let counts = counts(b)?;
+    s.facts = facts(b, &counts);
+    s.tables.extend([grid_table(&b.grid), fixed_table(&b.grid)]);
+    let mut reading = vec![counts_text(&counts)];
+    if let Some(rows) = optimum::noise_rows(b)? {
+        let ell = sig(b.ref_ell.unwrap_or(f64::NAN), 4);
+        let best = optimum::optima(&rows);
+        if !best.is_empty() {
+            reading.push(optimum_text(b, &ell, &best));
+        }
+        s.tables.push(optimum_table(&ell, &best));
+    }
+    if let (Some(at100), Some(at150)) = (ksp_at(b, 100.0)?, ksp_at(b, 150.0)?) {
+        let bw = reference_bandwidth(&b.grid);
+        reading.extend(ksp_text(&b.grid, &bw, &at100, &at150));
+        s.tables.push(ksp_table(&bw, &at100, &at150));
+    }
+    let leaks = leakage::leak_rows(b)?;
+    let threshold = b.opts.leakage_threshold;
+    reading.extend(requirement_text(&leaks, threshold));
+    if !leaks.is_empty() {
+        s.tables.push(leakage::requirement_table(&leaks, threshold));
+    }
+    if counts.failed > 0.0 {
+        s.tables.push(failures_table(failures(b)?));
+    }
+    s.reading = reading.join(" ");
+    Ok(())
+}
+
+/// Points by status.
+struct Counts {
+    total: f64,
+    ok: f64,
+    failed: f64,
+}
+
+fn counts(b: &Builder) -> Result<Counts> {
+    let df = b.collect(
         TableKind::Points,
-        points
-            .clone()
+        b.ds.points()?
             .group_by([col(c::STATUS).cast(DataType::String)])
             .agg([len().alias("n")])
             .sort([c::STATUS], SortMultipleOptions::default()),
     )?;
-    let status = b.strs(TableKind::Points, &counts, c::STATUS)?;
-    let n = b.f64s(TableKind::Points, &counts, "n")?;
+    let status = b.strs(TableKind::Points, &df, c::STATUS)?;
+    let n = b.f64s(TableKind::Points, &df, "n")?;
     let total: f64 = n.iter().sum();
     let ok: f64 = status
         .iter()
@@ -32,47 +71,93 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
         .filter(|(s, _)| *s == c::STATUS_OK)
         .map(|(_, n)| n)
         .sum();
-    let failed = total - ok;
+    Ok(Counts {
+        total,
+        ok,
+        failed: total - ok,
+    })
+}
 
-    s.facts.push(Fact::new("Points", total));
-    s.facts.push(Fact::new("Completed", ok));
-    s.facts.push(Fact::new("Failed", failed));
-    let dims = b.dims();
-    let axes: Vec<String> = dims
+/// The first [`MAX_FAILURES`] failed points by id, with their errors.
+fn failures(b: &Builder) -> Result<Vec<(String, String)>> {
+    let df = b.collect(
+        TableKind::Points,
+        b.ds.points()?
+            .filter(col(c::STATUS).cast(DataType::String).neq(lit(c::STATUS_OK)))
+            .select([col(c::POINT_ID), col(c::ERROR)])
+            .sort([c::POINT_ID], SortMultipleOptions::default())
+            .limit(MAX_FAILURES),
+    )?;
+    let ids = b.strs(TableKind::Points, &df, c::POINT_ID)?;
+    let errors = b.strs(TableKind::Points, &df, c::ERROR)?;
+    Ok(ids.into_iter().zip(errors).collect())
+}
+
+/// K_sp of one (beam FWHM in deg, band shape).
+type KspRow = (f64, String, f64);
+
+/// K_sp at the reference bandwidth for each (beam, band shape), at the ℓ of the grid
+/// nearest to `ell`. Returns the ℓ used and the rows.
+fn ksp_at(b: &Builder, ell: f64) -> Result<Option<(f64, Vec<KspRow>)>> {
+    let Some(used) = nearest(&b.ells, ell) else {
+        return Ok(None);
+    };
+    let Some(df) = at_ell(b, &[c::FWHM_DEG, c::BANDPASS], used, c::K_SP)? else {
+        return Ok(None);
+    };
+    let fwhm = b.f64s(TableKind::Ell, &df, c::FWHM_DEG)?;
+    let bandpass = b.strs(TableKind::Ell, &df, c::BANDPASS)?;
+    let k_sp = b.f64s(TableKind::Ell, &df, c::K_SP)?;
+    let rows = (0..df.height())
+        .map(|i| (fwhm[i], bandpass[i].clone(), k_sp[i]))
+        .collect();
+    Ok(Some((used, rows)))
+}
+
+fn facts(b: &Builder, counts: &Counts) -> Vec<Fact> {
+    let axes: Vec<String> = b
+        .grid
+        .dims()
         .iter()
         .map(|d| match d {
             Dim::Axis(p) => format!("{} ({})", p.name, p.values.len()),
             Dim::Zip(z) => format!("{} zipped ({})", z.label(), z.tuples.len()),
         })
         .collect();
-    s.facts.push(Fact::new(
-        "Axes",
-        if axes.is_empty() {
-            "none (a single point)".to_string()
-        } else {
-            axes.join(" × ")
-        },
-    ));
-    s.facts.push(Fact::new(
-        "Reference ℓ",
-        match b.ref_ell {
-            Some(used) if (used - b.opts.reference_ell).abs() > 1e-9 => format!(
-                "{} (nearest grid value to the requested {})",
-                sig(used, 4),
-                sig(b.opts.reference_ell, 4)
-            ),
-            Some(used) => sig(used, 4),
-            None => "no ℓ grid".to_string(),
-        },
-    ));
-    s.facts.push(Fact::new(
-        "Leakage threshold",
-        sig(b.opts.leakage_threshold, 3),
-    ));
+    let requested = b.opts.reference_ell;
+    vec![
+        Fact::new("Points", counts.total),
+        Fact::new("Completed", counts.ok),
+        Fact::new("Failed", counts.failed),
+        Fact::new(
+            "Axes",
+            if axes.is_empty() {
+                "none (a single point)".to_string()
+            } else {
+                axes.join(" × ")
+            },
+        ),
+        Fact::new(
+            "Reference ℓ",
+            match b.ref_ell {
+                Some(used) if (used - requested).abs() > 1e-9 => format!(
+                    "{} (nearest grid value to the requested {})",
+                    sig(used, 4),
+                    sig(requested, 4)
+                ),
+                Some(used) => sig(used, 4),
+                None => "no ℓ grid".to_string(),
+            },
+        ),
+        Fact::new("Leakage threshold", sig(b.opts.leakage_threshold, 3)),
+    ]
+}
 
-    let fixed: Vec<_> = b.grid.iter().filter(|p| p.values.len() == 1).collect();
-    let mut axes_table = Table::new("Grid swept", &["parameter", "unit", "values", "count"]);
-    axes_table.rows = dims
+/// One row per dimension: a swept parameter or a zip group.
+fn grid_table(grid: &Grid) -> Table {
+    let mut t = Table::new("Grid swept", &["parameter", "unit", "values", "count"]);
+    t.rows = grid
+        .dims()
         .iter()
         .map(|d| match d {
             Dim::Axis(p) => vec![
@@ -87,29 +172,34 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
             ],
             Dim::Zip(z) => vec![
                 format!("{} zipped", z.label()),
-                if z.names.iter().all(|n| c::unit(n).is_empty()) {
-                    String::new()
-                } else {
-                    let units: Vec<&str> = z
-                        .names
-                        .iter()
-                        .map(|n| Some(c::unit(n)).filter(|u| !u.is_empty()).unwrap_or("—"))
-                        .collect();
-                    format!("({})", units.join(", "))
-                },
-                (0..z.tuples.len())
-                    .map(|i| z.tuple_text(i))
-                    .collect::<Vec<_>>()
-                    .join(", "),
+                zip_units(&z.names),
+                z.tuples_text(),
                 z.tuples.len().to_string(),
             ],
         })
         .collect();
-    let mut fixed_table = Table::new(
+    t
+}
+
+/// `(deg, —)`: the members' units, or nothing when none has one.
+fn zip_units(names: &[String]) -> String {
+    if names.iter().all(|n| c::unit(n).is_empty()) {
+        return String::new();
+    }
+    let units: Vec<&str> = names
+        .iter()
+        .map(|n| Some(c::unit(n)).filter(|u| !u.is_empty()).unwrap_or("—"))
+        .collect();
+    format!("({})", units.join(", "))
+}
+
+fn fixed_table(grid: &Grid) -> Table {
+    let fixed: Vec<_> = grid.fixed().collect();
+    let mut t = Table::new(
         format!("Fixed parameters ({})", fixed.len()),
         &["parameter", "unit", "value"],
     );
-    fixed_table.rows = fixed
+    t.rows = fixed
         .iter()
         .map(|p| {
             vec![
@@ -119,36 +209,39 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
             ]
         })
         .collect();
-    fixed_table.collapsed = true;
-    s.tables.extend([axes_table, fixed_table]);
+    t.collapsed = true;
+    t
+}
 
-    let mut reading = vec![format!(
+fn counts_text(counts: &Counts) -> String {
+    format!(
         "This sweep evaluated {} design points, {} of which completed{}.",
-        total,
-        ok,
-        if failed > 0.0 {
-            format!(" and {failed} failed (listed below)")
+        counts.total,
+        counts.ok,
+        if counts.failed > 0.0 {
+            format!(" and {} failed (listed below)", counts.failed)
         } else {
             String::new()
         }
-    )];
+    )
+}
 
-    if let Some(rows) = smearing::noise_rows(b)? {
-        let ell = sig(b.ref_ell.unwrap_or(f64::NAN), 4);
-        let mut t = Table::new(
-            format!("Bandwidth minimizing the noise term (0.20/b)·K_sp at ℓ = {ell}"),
-            &[
-                "beam FWHM (deg)",
-                "bandpass",
-                "optimal b",
-                "(0.20/b)·K_sp",
-                "K_sp",
-                "note",
-            ],
-        );
-        let best = smearing::optima(&rows);
-        for o in &best {
-            t.rows.push(vec![
+fn optimum_table(ell: &str, best: &[Optimum]) -> Table {
+    let mut t = Table::new(
+        format!("Bandwidth minimizing the noise term (0.20/b)·K_sp at ℓ = {ell}"),
+        &[
+            "beam FWHM (deg)",
+            "bandpass",
+            "optimal b",
+            "(0.20/b)·K_sp",
+            "K_sp",
+            "note",
+        ],
+    );
+    t.rows = best
+        .iter()
+        .map(|o| {
+            vec![
                 sig(o.row.fwhm, 4),
                 o.row.bandpass.clone(),
                 pct(o.row.bandwidth),
@@ -159,116 +252,110 @@ pub(crate) fn section(b: &mut Builder) -> Result<Section> {
                 } else {
                     String::new()
                 },
-            ]);
-        }
-        if !best.is_empty() {
-            reading.push(
-                format!(
-                    "The noise term (0.20/b)·K_sp at ℓ = {ell} is lowest at {}. {}",
-                    smearing::optima_text(b, &best),
-                    smearing::edge_text(&best)
-                )
-                .trim_end()
-                .to_string(),
-            );
-        }
-        s.tables.push(t);
-    }
+            ]
+        })
+        .collect();
+    t
+}
 
-    let reference_b = b.param(c::BANDWIDTH).map(|p| p.reference.to_string());
-    if let (Some(at100), Some(at150)) = (smearing::ksp_at(b, 100.0)?, smearing::ksp_at(b, 150.0)?) {
-        let bw = reference_b
-            .as_deref()
-            .and_then(|v| v.parse::<f64>().ok())
-            .map_or_else(|| "20%".to_string(), pct);
-        let mut t = Table::new(
-            format!("Smearing penalty K_sp of the {bw} band"),
-            &[
-                "beam FWHM (deg)",
-                "bandpass",
-                &format!("K_sp at ℓ = {}", sig(at100.0, 4)),
-                &format!("K_sp at ℓ = {}", sig(at150.0, 4)),
-            ],
-        );
-        for ((fwhm, bp, k100), (_, _, k150)) in at100.1.iter().zip(&at150.1) {
-            t.rows.push(vec![
-                sig(*fwhm, 4),
-                bp.clone(),
-                sig(*k100, 4),
-                sig(*k150, 4),
-            ]);
-        }
-        // The reading quotes the reference beam and band shape.
-        let reference = |name: &str| b.param(name).map(|p| p.reference.to_string());
-        let (ref_fwhm, ref_bp) = (reference(c::FWHM_DEG), reference(c::BANDPASS));
-        let pick = at100
-            .1
-            .iter()
-            .position(|(f, bp, _)| {
-                ref_fwhm.as_deref().is_none_or(|r| r == sig(*f, 6))
-                    && ref_bp.as_deref().is_none_or(|r| r == bp)
-            })
-            .unwrap_or(0);
-        if let (Some((fwhm, bp, k100)), Some((_, _, k150))) = (at100.1.get(pick), at150.1.get(pick))
-        {
-            reading.push(format!(
-                "On the {}° beam, a {bw} {bp} band multiplies the noise by K_sp = {} at ℓ = {} \
-                 and {} at ℓ = {}.",
-                sig(*fwhm, 3),
-                sig(*k100, 3),
-                sig(at100.0, 4),
-                sig(*k150, 3),
-                sig(at150.0, 4)
-            ));
-        }
-        s.tables.push(t);
-    }
+fn optimum_text(b: &Builder, ell: &str, best: &[Optimum]) -> String {
+    format!(
+        "The noise term (0.20/b)·K_sp at ℓ = {ell} is lowest at {}. {}",
+        optimum::optima_text(b, best),
+        optimum::edge_text(best)
+    )
+    .trim_end()
+    .to_string()
+}
 
-    let leaks = leakage::leak_rows(b)?;
+/// The reference bandwidth as a percentage (20% when the grid has no bandwidth).
+fn reference_bandwidth(grid: &Grid) -> String {
+    grid.param(c::BANDWIDTH)
+        .map(|p| p.reference.to_string())
+        .as_deref()
+        .and_then(|v| v.parse::<f64>().ok())
+        .map_or_else(|| "20%".to_string(), pct)
+}
+
+fn ksp_table(bw: &str, at100: &(f64, Vec<KspRow>), at150: &(f64, Vec<KspRow>)) -> Table {
+    let mut t = Table::new(
+        format!("Smearing penalty K_sp of the {bw} band"),
+        &[
+            "beam FWHM (deg)",
+            "bandpass",
+            &format!("K_sp at ℓ = {}", sig(at100.0, 4)),
+            &format!("K_sp at ℓ = {}", sig(at150.0, 4)),
+        ],
+    );
+    t.rows = at100
+        .1
+        .iter()
+        .zip(&at150.1)
+        .map(|((fwhm, bp, k100), (_, _, k150))| {
+            vec![sig(*fwhm, 4), bp.clone(), sig(*k100, 4), sig(*k150, 4)]
+        })
+        .collect();
+    t
+}
+
+/// The K_sp of the reference beam and band shape in words (`None` without rows).
+fn ksp_text(
+    grid: &Grid,
+    bw: &str,
+    at100: &(f64, Vec<KspRow>),
+    at150: &(f64, Vec<KspRow>),
+) -> Option<String> {
+    let reference = |name: &str| grid.param(name).map(|p| p.reference.to_string());
+    let (ref_fwhm, ref_bp) = (reference(c::FWHM_DEG), reference(c::BANDPASS));
+    let pick = at100
+        .1
+        .iter()
+        .position(|(f, bp, _)| {
+            ref_fwhm.as_deref().is_none_or(|r| r == sig(*f, 6))
+                && ref_bp.as_deref().is_none_or(|r| r == bp)
+        })
+        .unwrap_or(0);
+    let ((fwhm, bp, k100), (_, _, k150)) = (at100.1.get(pick)?, at150.1.get(pick)?);
+    Some(format!(
+        "On the {}° beam, a {bw} {bp} band multiplies the noise by K_sp = {} at ℓ = {} \
+         and {} at ℓ = {}.",
+        sig(*fwhm, 3),
+        sig(*k100, 3),
+        sig(at100.0, 4),
+        sig(*k150, 3),
+        sig(at150.0, 4)
+    ))
+}
+
+/// One sentence per phase law (and design matrix): the sub-bands that bring leakage
+/// below the threshold.
+fn requirement_text(leaks: &[LeakRow], threshold: f64) -> Vec<String> {
     if leaks.is_empty() {
-        reading.push("No Monte-Carlo was run, so leakage requirements are not available.".into());
-    } else {
-        let thr = b.opts.leakage_threshold;
-        for (group, first, _) in leakage::requirement(&leaks, thr) {
-            reading.push(match first {
-                Some((n, _)) => format!(
-                    "With the {group}, {} sub-band{} bring{} leakage below {}.",
-                    sig(n, 3),
-                    if n > 1.0 { "s" } else { "" },
-                    if n > 1.0 { "" } else { "s" },
-                    sig(thr, 3)
-                ),
-                None => format!(
-                    "With the {group}, no swept number of sub-bands brings leakage below {}.",
-                    sig(thr, 3)
-                ),
-            });
-        }
-        s.tables.push(leakage::requirement_table(&leaks, thr));
+        return vec!["No Monte-Carlo was run, so leakage requirements are not available.".into()];
     }
+    leakage::requirement(leaks, threshold)
+        .into_iter()
+        .map(|(group, first, _)| match first {
+            Some((n, _)) => format!(
+                "With the {group}, {} sub-band{} bring{} leakage below {}.",
+                sig(n, 3),
+                if n > 1.0 { "s" } else { "" },
+                if n > 1.0 { "" } else { "s" },
+                sig(threshold, 3)
+            ),
+            None => format!(
+                "With the {group}, no swept number of sub-bands brings leakage below {}.",
+                sig(threshold, 3)
+            ),
+        })
+        .collect()
+}
 
-    if failed > 0.0 {
-        let df = b.collect(
-            TableKind::Points,
-            points
-                .filter(col(c::STATUS).cast(DataType::String).neq(lit(c::STATUS_OK)))
-                .select([col(c::POINT_ID), col(c::ERROR)])
-                .sort([c::POINT_ID], SortMultipleOptions::default())
-                .limit(MAX_FAILURES),
-        )?;
-        let ids = b.strs(TableKind::Points, &df, c::POINT_ID)?;
-        let errors = b.strs(TableKind::Points, &df, c::ERROR)?;
-        let mut t = Table::new(
-            format!("Failed points (first {MAX_FAILURES} by point_id)"),
-            &["point_id", "error"],
-        );
-        t.rows = ids
-            .into_iter()
-            .zip(errors)
-            .map(|(i, e)| vec![i, e])
-            .collect();
-        s.tables.push(t);
-    }
-    s.reading = reading.join(" ");
-    Ok(s)
+fn failures_table(failures: Vec<(String, String)>) -> Table {
+    let mut t = Table::new(
+        format!("Failed points (first {MAX_FAILURES} by point_id)"),
+        &["point_id", "error"],
+    );
+    t.rows = failures.into_iter().map(|(i, e)| vec![i, e]).collect();
+    t
 }

@@ -1,0 +1,246 @@
+//! What every section builder shares: the dataset and options, the grid, the reference
+//! multipole, slices and joins of the tables, and the registry of rendered figures.
+
+use polars::prelude::*;
+
+use crate::columns as c;
+use crate::context::{Figure, Section, Table};
+use crate::dataset::{Dataset, TableKind, f64_column, num, str_column};
+use crate::error::Result;
+use crate::format::sig;
+use crate::grid::{Grid, Pin, nearest};
+use crate::options::ReportOptions;
+use crate::plot::{Plot, render_svg};
+
+/// A rendered figure: file name and SVG text.
+#[derive(Debug, Clone)]
+pub struct Svg {
+    /// File name beside the report (`fig2-ksp.svg`).
+    pub file: String,
+    /// The SVG document.
+    pub svg: String,
+}
+
+pub(crate) struct Builder<'a> {
+    pub ds: &'a Dataset,
+    pub opts: &'a ReportOptions,
+    pub grid: Grid,
+    /// The reference multipole on the ℓ grid (nearest to the requested one).
+    pub ref_ell: Option<f64>,
+    /// Distinct ℓ of the ell table.
+    pub ells: Vec<f64>,
+    svgs: Vec<Svg>,
+}
+
+impl<'a> Builder<'a> {
+    pub fn new(ds: &'a Dataset, opts: &'a ReportOptions) -> Result<Self> {
+        let grid = Grid::read(ds)?;
+        let ells = read_ells(ds)?;
+        let ref_ell = nearest(&ells, opts.reference_ell);
+        Ok(Self {
+            ds,
+            opts,
+            grid,
+            ref_ell,
+            ells,
+            svgs: Vec::new(),
+        })
+    }
+
+    /// The figures registered so far, in order.
+    pub fn into_svgs(self) -> Vec<Svg> {
+        self.svgs
+    }
+
+    /// Sweep name: the spec's `name`, else the results folder's name.
+    pub fn sweep_name(&self) -> String {
+        self.ds
+            .meta(c::META_SPEC)
+            .and_then(spec_name)
+            .or_else(|| {
+                self.ds
+                    .roots
+                    .first()
+                    .and_then(|p| p.file_name())
+                    .map(|n| n.to_string_lossy().into_owned())
+            })
+            .unwrap_or_else(|| "sweep".to_string())
+    }
+
+    /// Completed points.
+    pub fn ok_points(&self) -> Result<LazyFrame> {
+        let points = self.ds.points()?;
+        Ok(points.filter(col(c::STATUS).cast(DataType::String).eq(lit(c::STATUS_OK))))
+    }
+
+    /// Completed points, restricted to the reference value of every swept dimension
+    /// except those with a member in `free`.
+    pub fn points_slice(&self, free: &[&str]) -> Result<LazyFrame> {
+        self.points_at(free, None)
+    }
+
+    /// [`Builder::points_slice`] with `pin`'s dimension held at `pin`'s value (a zip group
+    /// at the tuple holding it).
+    pub fn points_at(&self, free: &[&str], pin: Pin) -> Result<LazyFrame> {
+        Ok(self.grid.slice(self.ok_points()?, free, pin))
+    }
+
+    /// The caption text of [`Builder::points_slice`]: what the other dimensions hold.
+    pub fn slice_text(&self, free: &[&str]) -> String {
+        self.grid.slice_text(free, None)
+    }
+
+    /// [`Builder::slice_text`] of [`Builder::points_at`].
+    pub fn slice_text_at(&self, free: &[&str], pin: Pin) -> String {
+        self.grid.slice_text(free, pin)
+    }
+
+    /// A table joined with the sliced points on `point_id`; `None` when the table was
+    /// not written.
+    pub fn joined(
+        &self,
+        table: TableKind,
+        free: &[&str],
+        keep: &[&str],
+    ) -> Result<Option<LazyFrame>> {
+        self.joined_with(table, self.points_slice(free)?, keep)
+    }
+
+    /// A table joined with `points` on `point_id`, adding the points' `keep` columns that
+    /// the table does not already have.
+    pub fn joined_with(
+        &self,
+        table: TableKind,
+        points: LazyFrame,
+        keep: &[&str],
+    ) -> Result<Option<LazyFrame>> {
+        let Some(lf) = self.ds.scan(table)? else {
+            return Ok(None);
+        };
+        let own = self.ds.columns(table)?;
+        let mut cols = vec![col(c::POINT_ID)];
+        cols.extend(
+            keep.iter()
+                .filter(|k| !own.iter().any(|o| o == *k))
+                .map(|k| col(*k)),
+        );
+        Ok(Some(lf.inner_join(
+            points.select(cols),
+            col(c::POINT_ID),
+            col(c::POINT_ID),
+        )))
+    }
+
+    /// Collects a query and maps polars errors to the table's files.
+    pub fn collect(&self, table: TableKind, query: LazyFrame) -> Result<DataFrame> {
+        self.ds.collect(table, query)
+    }
+
+    pub fn f64s(&self, table: TableKind, df: &DataFrame, name: &str) -> Result<Vec<f64>> {
+        f64_column(df, name).map_err(|e| self.ds.table_error(table, e))
+    }
+
+    pub fn strs(&self, table: TableKind, df: &DataFrame, name: &str) -> Result<Vec<String>> {
+        str_column(df, name).map_err(|e| self.ds.table_error(table, e))
+    }
+
+    /// Renders a figure, registers its SVG and appends it (with its table) to `section`.
+    pub fn add_figure(
+        &mut self,
+        section: &mut Section,
+        slug: &str,
+        plot: &Plot,
+        caption: String,
+    ) -> Result<()> {
+        self.add_figure_with(section, slug, plot, caption, Vec::new())
+    }
+
+    /// [`Builder::add_figure`] with small tables shown under the figure.
+    pub fn add_figure_with(
+        &mut self,
+        section: &mut Section,
+        slug: &str,
+        plot: &Plot,
+        caption: String,
+        tables: Vec<Table>,
+    ) -> Result<()> {
+        let id = format!("fig{}-{}", section.number, slug);
+        let file = format!("{id}.svg");
+        let svg = render_svg(&id, plot)?;
+        self.svgs.push(Svg {
+            file: file.clone(),
+            svg,
+        });
+        section.figures.push(Figure {
+            id,
+            file,
+            title: plot.title.clone(),
+            caption,
+            table: wide_table(plot),
+            tables,
+        });
+        Ok(())
+    }
+}
+
+/// The distinct multipoles of the ell table (empty without one).
+fn read_ells(ds: &Dataset) -> Result<Vec<f64>> {
+    let Some(lf) = ds.scan(TableKind::Ell)? else {
+        return Ok(Vec::new());
+    };
+    let df = ds.collect(
+        TableKind::Ell,
+        lf.group_by([num(c::ELL)])
+            .agg([len()])
+            .sort([c::ELL], SortMultipleOptions::default()),
+    )?;
+    f64_column(&df, c::ELL).map_err(|e| ds.table_error(TableKind::Ell, e))
+}
+
+/// `name = "..."` of the normalized spec (JSON or TOML text).
+fn spec_name(spec: &str) -> Option<String> {
+    if let Ok(serde_json::Value::Object(map)) = serde_json::from_str::<serde_json::Value>(spec) {
+        return map.get("name").and_then(|v| v.as_str()).map(str::to_string);
+    }
+    spec.lines().find_map(|line| {
+        let (key, value) = line.split_once('=')?;
+        (key.trim() == "name").then(|| value.trim().trim_matches('"').to_string())
+    })
+}
+
+/// The numbers of a plot as a table: one row per x, one column per series (and band).
+fn wide_table(plot: &Plot) -> Table {
+    let mut columns = vec![plot.x.label.clone()];
+    let mut getters: Vec<Vec<(f64, f64)>> = Vec::new();
+    for s in plot.series.iter().filter(|s| s.tabulated) {
+        columns.push(s.label.clone());
+        getters.push(s.points.clone());
+    }
+    for b in &plot.bands {
+        columns.push(format!("{} (low)", b.label));
+        getters.push(b.points.iter().map(|p| (p.0, p.1)).collect());
+        columns.push(format!("{} (high)", b.label));
+        getters.push(b.points.iter().map(|p| (p.0, p.2)).collect());
+    }
+    let mut xs: Vec<f64> = getters.iter().flatten().map(|p| p.0).collect();
+    xs.sort_by(f64::total_cmp);
+    xs.dedup();
+    let rows = xs
+        .iter()
+        .map(|&x| {
+            let mut row = vec![sig(x, 6)];
+            row.extend(getters.iter().map(|pts| {
+                pts.iter()
+                    .find(|p| p.0 == x)
+                    .map_or_else(String::new, |p| sig(p.1, 5))
+            }));
+            row
+        })
+        .collect();
+    Table {
+        caption: format!("Numbers plotted in “{}”", plot.title),
+        columns,
+        rows,
+        collapsed: false,
+    }
+}
