@@ -332,6 +332,7 @@ fn visible(points: &[(f64, f64)], plot: &Plot) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The title, axes and grid, then the fills, reference lines and series (later on top).
 fn draw_chart<X, Y>(
     area: &DrawingArea<SVGBackend, Shift>,
     plot: &Plot,
@@ -372,6 +373,25 @@ where
         .draw()
         .map_err(|x| e(&x))?;
 
+    draw_fills(&mut chart, plot)?;
+    draw_hlines(&mut chart, plot)?;
+    for (k, s) in plot.series.iter().enumerate() {
+        draw_series(&mut chart, plot, k, s)?;
+    }
+    Ok(())
+}
+
+/// The chart of a figure, whatever its axis scales.
+type Chart<'a, 'b, X, Y> = ChartContext<'a, SVGBackend<'b>, Cartesian2d<X, Y>>;
+
+/// The shaded regions below reference lines, then the bands: under everything else.
+fn draw_fills<X, Y>(chart: &mut Chart<'_, '_, X, Y>, plot: &Plot) -> std::result::Result<(), String>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    let e = |e: &dyn std::fmt::Display| e.to_string();
+    let (x_range, y_range) = (chart.x_range(), chart.y_range());
     for h in plot.hlines.iter().filter(|h| h.shade_below) {
         let bottom = y_range.start;
         chart
@@ -397,6 +417,19 @@ where
             )))
             .map_err(|x| e(&x))?;
     }
+    Ok(())
+}
+
+/// The reference lines, dashed across the plot.
+fn draw_hlines<X, Y>(
+    chart: &mut Chart<'_, '_, X, Y>,
+    plot: &Plot,
+) -> std::result::Result<(), String>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    let x_range = chart.x_range();
     for h in &plot.hlines {
         let style = rgb(h.color).stroke_width(1);
         chart
@@ -406,59 +439,81 @@ where
                 4,
                 style,
             ))
-            .map_err(|x| e(&x))?;
+            .map_err(|x| x.to_string())?;
     }
-    for (k, s) in plot.series.iter().enumerate() {
-        let mut pts = visible(&s.points, plot);
-        // Points beyond the clip range move onto its edge, marked by a triangle.
-        let mut beyond = Vec::new();
-        if let Some((lo, hi)) = plot.y_clip.filter(|_| !plot.y.log) {
-            for p in &mut pts {
-                if p.1 > hi || p.1 < lo {
-                    let up = p.1 > hi;
-                    p.1 = if up { hi } else { lo };
-                    beyond.push((*p, up));
-                }
+    Ok(())
+}
+
+/// Points moved onto the edge of the clip range, each with whether it lay above.
+type Beyond = Vec<((f64, f64), bool)>;
+
+/// The visible points of `s`, those beyond the clip range moved onto its edge (and also
+/// listed in [`Beyond`]).
+fn clipped(s: &Series, plot: &Plot) -> (Vec<(f64, f64)>, Beyond) {
+    let mut pts = visible(&s.points, plot);
+    let mut beyond = Vec::new();
+    if let Some((lo, hi)) = plot.y_clip.filter(|_| !plot.y.log) {
+        for p in &mut pts {
+            if p.1 > hi || p.1 < lo {
+                let up = p.1 > hi;
+                p.1 = if up { hi } else { lo };
+                beyond.push((*p, up));
             }
         }
-        let style = rgb(s.color).stroke_width(2);
-        match s.stroke {
-            Stroke::Solid => chart
-                .draw_series(LineSeries::new(pts.clone(), style))
-                .map(|_| ()),
-            Stroke::Dashed => chart
-                .draw_series(DashedLineSeries::new(pts.clone(), 8, 5, style))
-                .map(|_| ()),
-            Stroke::Dotted => chart
-                .draw_series(DashedLineSeries::new(pts.clone(), 2, 4, style))
-                .map(|_| ()),
-            Stroke::None => Ok(()),
-        }
-        .map_err(|x| e(&x))?;
-        if s.marker > 0 {
-            let color = rgb(s.color);
-            chart
-                .draw_series(
-                    pts.iter()
-                        .filter(|p| !beyond.iter().any(|(q, _)| q == *p))
-                        .map(|p| Circle::new(*p, s.marker, color.filled())),
-                )
-                .map_err(|x| e(&x))?;
-        }
-        let color = rgb(s.color);
+    }
+    (pts, beyond)
+}
+
+/// The `k`-th series: its line, its markers, and a triangle for each point beyond the
+/// clip range.
+fn draw_series<X, Y>(
+    chart: &mut Chart<'_, '_, X, Y>,
+    plot: &Plot,
+    k: usize,
+    s: &Series,
+) -> std::result::Result<(), String>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
+    let e = |e: &dyn std::fmt::Display| e.to_string();
+    let (pts, beyond) = clipped(s, plot);
+    let style = rgb(s.color).stroke_width(2);
+    match s.stroke {
+        Stroke::Solid => chart
+            .draw_series(LineSeries::new(pts.clone(), style))
+            .map(|_| ()),
+        Stroke::Dashed => chart
+            .draw_series(DashedLineSeries::new(pts.clone(), 8, 5, style))
+            .map(|_| ()),
+        Stroke::Dotted => chart
+            .draw_series(DashedLineSeries::new(pts.clone(), 2, 4, style))
+            .map(|_| ()),
+        Stroke::None => Ok(()),
+    }
+    .map_err(|x| e(&x))?;
+    let color = rgb(s.color);
+    if s.marker > 0 {
         chart
-            .draw_series(beyond.iter().map(|&(p, up)| {
-                let tip = if up { -7 } else { 7 };
-                // Series side by side, so that edge markers at the same ℓ stay visible.
-                let dx = 5 * (k % 3) as i32 - 5;
-                EmptyElement::at(p)
-                    + Polygon::new(
-                        vec![(dx - 5, -tip / 7), (dx + 5, -tip / 7), (dx, tip)],
-                        color.filled(),
-                    )
-            }))
+            .draw_series(
+                pts.iter()
+                    .filter(|p| !beyond.iter().any(|(q, _)| q == *p))
+                    .map(|p| Circle::new(*p, s.marker, color.filled())),
+            )
             .map_err(|x| e(&x))?;
     }
+    chart
+        .draw_series(beyond.iter().map(|&(p, up)| {
+            let tip = if up { -7 } else { 7 };
+            // Series side by side, so that edge markers at the same ℓ stay visible.
+            let dx = 5 * (k % 3) as i32 - 5;
+            EmptyElement::at(p)
+                + Polygon::new(
+                    vec![(dx - 5, -tip / 7), (dx + 5, -tip / 7), (dx, tip)],
+                    color.filled(),
+                )
+        }))
+        .map_err(|x| e(&x))?;
     Ok(())
 }
 
