@@ -7,15 +7,14 @@
 // The skip message and the artifact path must be visible in the test output.
 #![allow(clippy::print_stderr)]
 
-mod common;
-
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use bbi_report::{Dataset, Formats, Templates, build, write_report};
-use common::{ALL, options, tmp, write_fixture};
+
+use crate::support::{ALL, options, tmp, write_fixture};
 
 fn browser() -> Option<PathBuf> {
     if let Some(p) = std::env::var_os("BBI_CHROMIUM") {

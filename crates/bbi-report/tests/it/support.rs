@@ -5,8 +5,6 @@
 //! Monte-Carlo columns are synthetic but deterministic. The report must reproduce these
 //! numbers, never recompute them.
 
-#![allow(dead_code)]
-
 use std::f64::consts::PI;
 use std::fs::File;
 use std::path::{Path, PathBuf};

@@ -1,18 +1,18 @@
 //! The fixture dataset renders into a complete, self-contained report.
 
-mod common;
-
+use std::fmt::Write as _;
 use std::path::Path;
 
-use bbi_report::{Dataset, Formats, ReportContext, Svg, Templates, build, write_report};
-use common::{ALL, Tables, options, tmp, write_fixture};
+use bbi_report::{Dataset, Formats, ReportContext, Section, Svg, Templates, build, write_report};
+
+use crate::support::{self, ALL, Tables, options, tmp, write_fixture};
 
 fn report_of(dir: &Path) -> (ReportContext, Vec<Svg>) {
     let ds = Dataset::open(&[dir.to_path_buf()]).unwrap();
     build(&ds, &options()).unwrap()
 }
 
-fn section<'c>(ctx: &'c ReportContext, id: &str) -> &'c bbi_report::Section {
+fn section<'c>(ctx: &'c ReportContext, id: &str) -> &'c Section {
     ctx.sections.iter().find(|s| s.id == id).unwrap()
 }
 
@@ -166,11 +166,11 @@ fn headline_numbers_come_from_the_tables() {
     assert_eq!(optimum.rows.len(), 4, "two beams × two band shapes");
     for row in &optimum.rows {
         let fwhm: f64 = row[0].parse().unwrap();
-        let best = common::BANDWIDTHS
+        let best = support::BANDWIDTHS
             .iter()
             .copied()
             .min_by(|a, b| {
-                let n = |x: f64| 0.2 / x * common::kappa1(&row[1], x, fwhm, 100.0).powf(1.5);
+                let n = |x: f64| 0.2 / x * support::kappa1(&row[1], x, fwhm, 100.0).powf(1.5);
                 n(*a).total_cmp(&n(*b))
             })
             .unwrap();
@@ -187,7 +187,7 @@ fn headline_numbers_come_from_the_tables() {
         .iter()
         .find(|r| r[0] == "15" && r[1] == "gaussian")
         .unwrap();
-    let expect = |l: f64| common::kappa1("gaussian", 0.2, 15.0, l).powf(1.5);
+    let expect = |l: f64| support::kappa1("gaussian", 0.2, 15.0, l).powf(1.5);
     assert!((row[2].parse::<f64>().unwrap() - expect(100.0)).abs() < 1e-3);
     assert!((row[3].parse::<f64>().unwrap() - expect(150.0)).abs() < 1e-3);
 
@@ -282,10 +282,12 @@ fn absent_data_is_stated_in_one_line() {
             .unwrap()
             .contains("did not run the mc stage")
     );
-    // The leakage scalars are still in points.parquet, so section 5 stays.
+    // The leakage scalars are still in points.parquet, so the leakage section stays.
     assert!(section(&ctx, "leakage").absent.is_none());
     let md = Templates::embedded().unwrap().markdown(&ctx).unwrap();
-    assert!(md.contains("## 6. Monte-Carlo validation\n\n*No Monte-Carlo spectra in this dataset"));
+    let mc = section(&ctx, "mc");
+    let heading = format!("## {}. {}\n\n", mc.number, mc.title);
+    assert!(md.contains(&format!("{heading}*No Monte-Carlo spectra in this dataset")));
 }
 
 #[test]
@@ -300,14 +302,77 @@ fn missing_folder_is_a_clear_error() {
     assert!(err.contains("no results found"), "{err}");
 }
 
-#[test]
-fn markdown_snapshot() {
-    let dir = write_fixture(&tmp("snapshot"), 1, ALL);
+/// The fixture's markdown report; the fixture lives under the target dir, whose absolute
+/// path differs between machines, so it reads `[FIXTURE]`.
+fn fixture_markdown(name: &str) -> (ReportContext, String) {
+    let dir = write_fixture(&tmp(name), 1, ALL);
     let (ctx, _) = report_of(&dir);
     let md = Templates::embedded().unwrap().markdown(&ctx).unwrap();
-    // The fixture lives under the target dir, whose absolute path differs between machines.
     let md = md.replace(&dir.display().to_string(), "[FIXTURE]");
-    insta::assert_snapshot!("fixture_report_md", md);
+    (ctx, md)
+}
+
+/// Where the heading of section `s` starts in `md` (at the start of a line).
+fn heading_at(md: &str, s: &Section) -> usize {
+    let heading = format!("\n## {}. {}\n", s.number, s.title);
+    md.find(&heading)
+        .unwrap_or_else(|| panic!("no heading {heading:?}"))
+        + 1
+}
+
+/// The markdown cut at the section headings: the frame (title, the blank lines between
+/// sections, footer) with a line `[section <id>]` in place of each section, and each
+/// section's text. A section's trailing blank lines stay in the frame, because insta
+/// ignores trailing whitespace.
+fn split_sections(md: &str, ctx: &ReportContext) -> (String, Vec<(String, String)>) {
+    let mut frame = String::new();
+    let mut parts = Vec::new();
+    let mut rest = md;
+    for (i, s) in ctx.sections.iter().enumerate() {
+        let start = heading_at(rest, s);
+        frame.push_str(&rest[..start]);
+        rest = &rest[start..];
+        let end = match ctx.sections.get(i + 1) {
+            Some(next) => heading_at(rest, next),
+            // The footer starts at its horizontal rule.
+            None => rest.rfind("\n---\n").map_or(rest.len(), |at| at + 1),
+        };
+        let text = rest[..end].trim_end();
+        let _ = write!(frame, "[section {}]", s.id);
+        parts.push((s.id.clone(), text.to_string()));
+        rest = &rest[text.len()..];
+    }
+    frame.push_str(rest);
+    (frame, parts)
+}
+
+/// The frame with each `[section <id>]` replaced by that section's text, in order.
+fn join_sections(frame: &str, parts: &[(String, String)]) -> String {
+    let mut whole = String::new();
+    let mut rest = frame;
+    for (id, text) in parts {
+        let (before, after) = rest
+            .split_once(&format!("[section {id}]"))
+            .unwrap_or_else(|| panic!("no [section {id}] in the frame"));
+        whole.push_str(before);
+        whole.push_str(text);
+        rest = after;
+    }
+    whole.push_str(rest);
+    whole
+}
+
+#[test]
+fn markdown_snapshots_one_per_section() {
+    let (ctx, md) = fixture_markdown("snapshot");
+    let (frame, parts) = split_sections(&md, &ctx);
+    assert_eq!(parts.len(), ctx.sections.len());
+    // Together the snapshots are the whole document, byte for byte.
+    assert_eq!(join_sections(&frame, &parts), md);
+    insta::assert_snapshot!("fixture_md_frame", frame);
+    for (id, text) in &parts {
+        insta::assert_snapshot!(format!("fixture_md_{id}"), text);
+    }
 }
 
 #[test]
@@ -338,7 +403,7 @@ fn templates_folder_overrides_the_embedded_templates() {
 
 #[test]
 fn zip_group_is_one_dimension_and_pins_its_tuple() {
-    let dir = common::write_zipped_fixture(&tmp("zipped"));
+    let dir = support::write_zipped_fixture(&tmp("zipped"));
     let (ctx, _) = report_of(&dir);
     let summary = section(&ctx, "summary");
     let axes = &summary
@@ -412,7 +477,7 @@ fn zip_group_is_one_dimension_and_pins_its_tuple() {
 #[test]
 fn folders_of_different_sweeps_are_refused() {
     let a = write_fixture(&tmp("sweep-a"), 1, ALL);
-    let b = common::write_fixture_hashed(&tmp("sweep-b"), 2, ALL, "0ther5weep");
+    let b = support::write_fixture_hashed(&tmp("sweep-b"), 2, ALL, "0ther5weep");
     let err = Dataset::open(&[a.clone(), b.clone()]).unwrap_err();
     assert!(err.is_bad_input());
     let text = err.to_string();

@@ -1,0 +1,6 @@
+//! The integration tests, as one binary: each test binary links polars, so one saves
+//! link time.
+
+mod chromium;
+mod report;
+mod support;
