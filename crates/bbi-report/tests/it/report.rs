@@ -369,10 +369,22 @@ fn markdown_snapshots_one_per_section() {
     assert_eq!(parts.len(), ctx.sections.len());
     // Together the snapshots are the whole document, byte for byte.
     assert_eq!(join_sections(&frame, &parts), md);
-    insta::assert_snapshot!("fixture_md_frame", frame);
-    for (id, text) in &parts {
-        insta::assert_snapshot!(format!("fixture_md_{id}"), text);
-    }
+    // Every snapshot is compared (and a changed one written as `.snap.new`) before the
+    // test fails.
+    let changed: Vec<&str> = std::iter::once(("frame", frame.as_str()))
+        .chain(parts.iter().map(|(id, text)| (id.as_str(), text.as_str())))
+        .filter(|(id, text)| {
+            std::panic::catch_unwind(|| {
+                insta::assert_snapshot!(format!("fixture_md_{id}"), text);
+            })
+            .is_err()
+        })
+        .map(|(id, _)| id)
+        .collect();
+    assert!(
+        changed.is_empty(),
+        "changed markdown snapshots: {changed:?}"
+    );
 }
 
 #[test]
