@@ -32,6 +32,8 @@ fn main() -> ExitCode {
     };
     match cli.run() {
         Ok(code) => code,
+        // `bbi eval ... | head`: the reader has all it wanted; not an error.
+        Err(err) if is_broken_pipe(&err) => ExitCode::SUCCESS,
         Err(err) => {
             let code = if err.downcast_ref::<bbi::UsageError>().is_some() {
                 2
@@ -43,4 +45,13 @@ fn main() -> ExitCode {
             ExitCode::from(code)
         }
     }
+}
+
+/// Whether an error comes from writing into a closed pipe.
+fn is_broken_pipe(err: &anyhow::Error) -> bool {
+    err.chain().any(|cause| {
+        cause
+            .downcast_ref::<std::io::Error>()
+            .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
+    })
 }

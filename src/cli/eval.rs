@@ -50,7 +50,8 @@ pub struct Args {
         allow_hyphen_values = true
     )]
     fwhm_deg: f64,
-    /// Central frequency ν0 in GHz (> 0); tabulated bandpasses are expressed in ν/ν0.
+    /// Central frequency ν0 in GHz (> 0); a tabulated bandpass's frequencies are in GHz
+    /// too, converted to x = ν/ν0 with this ν0.
     #[arg(
         long,
         value_name = "GHZ",
@@ -286,7 +287,13 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
 /// Record cells in field order: full precision, or `decimals` for the table
 /// (ℓ and n keep their own form).
 fn cells(r: &EllRecord, decimals: Option<usize>) -> [String; 8] {
-    let real = |v: f64| decimals.map_or_else(|| format!("{v}"), |d| format!("{v:.d$}"));
+    // Fixed decimals read best in the usual range; outside it they would print 1e300 as
+    // 300 digits and 1e-9 as 0.000000, so scientific notation takes over.
+    let real = |v: f64| match decimals {
+        None => format!("{v}"),
+        Some(d) if v == 0.0 || (1e-3..1e6).contains(&v.abs()) => format!("{v:.d$}"),
+        Some(d) => format!("{v:.d$e}"),
+    };
     [
         format!("{}", r.ell),
         format!("{}", r.n_subbands),

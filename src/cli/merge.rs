@@ -28,12 +28,17 @@ pub struct Args {
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let summary = merge(&args.inputs, &args.out).map_err(super::sweep::classify)?;
     if !args.quiet {
+        let folders = if summary.n_inputs == 1 {
+            "folder"
+        } else {
+            "folders"
+        };
         say(&format!(
-            "merged {} folders: {} points -> {}\n",
+            "merged {} {folders}: {} points -> {}\n",
             summary.n_inputs,
             summary.n_points,
             args.out.display()
-        ));
+        ))?;
     }
     if summary.failures.is_empty() {
         Ok(ExitCode::SUCCESS)

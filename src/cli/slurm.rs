@@ -14,6 +14,7 @@ use anyhow::{Context, Result, bail};
 
 use std::collections::BTreeSet;
 
+use bbi_results::{ResultsDir, Spec};
 use bbi_sweep::SweepError;
 use bbi_sweep::slurm::{
     Plan, Previous, QueuedJob, Resources, Submission, SubmissionLog, array_script, array_spec,
@@ -86,9 +87,9 @@ pub struct Args {
     submit: bool,
 }
 
-pub fn run(args: &Args) -> Result<ExitCode> {
-    let shards = positive("--shards", args.shards)?;
-    let resources = Resources {
+/// The Slurm resources of the arguments, each checked.
+fn resources(args: &Args) -> Result<Resources> {
+    Ok(Resources {
         partition: args
             .partition
             .as_deref()
@@ -105,12 +106,17 @@ pub fn run(args: &Args) -> Result<ExitCode> {
             .as_deref()
             .map(|m| checked_mem(m).map_err(|e| usage("--mem", e)))
             .transpose()?,
-    };
+    })
+}
+
+/// The plan of the arguments (no shard indices yet) and the spec it runs.
+fn plan(args: &Args) -> Result<(Plan, Spec)> {
+    let shards = positive("--shards", args.shards)?;
+    let resources = resources(args)?;
     let array_parallelism = args
         .array_parallelism
         .map(|k| positive("--array-parallelism", k))
         .transpose()?;
-
     let spec_path = fs::canonicalize(&args.spec)
         .map_err(|e| usage("SPEC", format!("{}: {e}", args.spec.display())))?;
     let spec = bbi_sweep::load_spec(&spec_path).map_err(|e| usage("SPEC", e))?;
@@ -127,13 +133,12 @@ pub fn run(args: &Args) -> Result<ExitCode> {
     let out = args
         .out
         .clone()
-        .unwrap_or_else(|| Path::new("results").join(&spec.name));
+        .unwrap_or_else(|| ResultsDir::for_sweep(&spec.name).root().to_path_buf());
     let results = std::path::absolute(&out)
         .with_context(|| format!("resolving results folder {}", out.display()))?;
     checked_directive_path(&results).map_err(|e| usage("--out", e))?;
     let bbi = std::env::current_exe().context("locating the bbi executable")?;
-
-    let mut plan = Plan {
+    let plan = Plan {
         bbi,
         spec: spec_path,
         name: spec.name.clone(),
@@ -143,6 +148,48 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         resources,
         array_parallelism,
     };
+    Ok((plan, spec))
+}
+
+/// Writes the scripts of `plan` into its slurm folder; returns (path, text) of each.
+fn write_scripts(plan: &Plan) -> Result<Vec<(PathBuf, String)>> {
+    fs::create_dir_all(plan.slurm_dir())
+        .with_context(|| format!("creating {}", plan.slurm_dir().display()))?;
+    let mut written = Vec::new();
+    if plan.indices.is_empty() {
+        // An array script of an earlier submission would now mislead.
+        remove_if_present(&plan.array_script_path())?;
+    } else {
+        written.push((plan.array_script_path(), array_script(plan)));
+    }
+    written.push((plan.merge_script_path(), merge_script(plan)));
+    for (path, text) in &written {
+        fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(written)
+}
+
+/// What a dry run prints: the scripts and how to submit them by hand.
+fn dry_run_text(plan: &Plan, written: &[(PathBuf, String)], report: &mut String) {
+    for (path, text) in written {
+        let _ = writeln!(report, "\n==> {} <==\n{text}", path.display());
+    }
+    let _ = write!(
+        report,
+        "Dry run: nothing submitted. Submit with --submit, or by hand:\n{}",
+        if plan.indices.is_empty() {
+            format!(
+                "sbatch {}\n",
+                bbi_results::shell_quote(&plan.merge_script_path().to_string_lossy())
+            )
+        } else {
+            submit_commands(plan)
+        }
+    );
+}
+
+pub fn run(args: &Args) -> Result<ExitCode> {
+    let (mut plan, spec) = plan(args)?;
     let mut report = String::new();
     // Before looking at the shards: tasks of an earlier submission may still write them.
     let log = if args.submit {
@@ -156,41 +203,12 @@ pub fn run(args: &Args) -> Result<ExitCode> {
         SweepError::Conflict(message) => usage("--out", message),
         other => other.into(),
     })?;
-    plan.indices = (0..shards).filter(|i| !complete.contains(i)).collect();
+    plan.indices = (0..plan.shards).filter(|i| !complete.contains(i)).collect();
     report += &shard_summary(&plan, complete.len());
-
-    fs::create_dir_all(plan.slurm_dir())
-        .with_context(|| format!("creating {}", plan.slurm_dir().display()))?;
-    let mut written = Vec::new();
-    if plan.indices.is_empty() {
-        // An array script of an earlier submission would now mislead.
-        remove_if_present(&plan.array_script_path())?;
-    } else {
-        written.push((plan.array_script_path(), array_script(&plan)));
-    }
-    written.push((plan.merge_script_path(), merge_script(&plan)));
-    for (path, text) in &written {
-        fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
-    }
-
-    if let Some(log) = log {
-        submit(&plan, log, &mut report)?;
-    } else {
-        for (path, text) in &written {
-            let _ = writeln!(report, "\n==> {} <==\n{text}", path.display());
-        }
-        let _ = write!(
-            report,
-            "Dry run: nothing submitted. Submit with --submit, or by hand:\n{}",
-            if plan.indices.is_empty() {
-                format!(
-                    "sbatch {}\n",
-                    bbi_results::shell_quote(&plan.merge_script_path().to_string_lossy())
-                )
-            } else {
-                submit_commands(&plan)
-            }
-        );
+    let written = write_scripts(&plan)?;
+    match log {
+        Some(log) => submit(&plan, log, &mut report)?,
+        None => dry_run_text(&plan, &written, &mut report),
     }
     std::io::stdout()
         .write_all(report.as_bytes())

@@ -3,11 +3,13 @@
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::sync::OnceLock;
+use std::sync::{Mutex, OnceLock};
+use std::time::Instant;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
 use bbi_results::{Provenance, ResultsDir, Shard, Spec};
+use bbi_sim::{human_bytes, human_seconds};
 use bbi_sweep::{
     Grid, Invocation, Observer, RunOptions, SweepError, describe, estimate, failure_report,
     load_spec, run_sweep, validate_points,
@@ -68,14 +70,66 @@ fn provenance() -> Provenance {
     }
 }
 
+/// How progress is shown: a bar on a terminal, a plain line at a steady interval in
+/// logs (nohup, Slurm job output), nothing with `--quiet`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Display {
+    Bar,
+    Lines,
+    Silent,
+}
+
+/// Seconds between two plain progress lines.
+const LINE_INTERVAL_S: u64 = 30;
+
 struct Progress {
     bar: OnceLock<ProgressBar>,
-    visible: bool,
+    display: Display,
+    /// (start, last line, points done, points to run) of the plain lines.
+    lines: Mutex<(Instant, Instant, u64, u64)>,
+}
+
+impl Progress {
+    fn new(quiet: bool) -> Self {
+        let display = if quiet {
+            Display::Silent
+        } else if std::io::stderr().is_terminal() {
+            Display::Bar
+        } else {
+            Display::Lines
+        };
+        let now = Instant::now();
+        Self {
+            bar: OnceLock::new(),
+            display,
+            lines: Mutex::new((now, now, 0, 0)),
+        }
+    }
+
+    /// One plain progress line: done/total, rate and the time left.
+    fn line(start: Instant, done: u64, total: u64) -> String {
+        let elapsed = start.elapsed().as_secs_f64().max(1e-9);
+        let rate = done as f64 / elapsed;
+        let left = (total - done) as f64 / rate.max(1e-12);
+        format!(
+            "progress: {done}/{total} points ({:.1}%), {rate:.1} points/s, {} elapsed, about {} left",
+            100.0 * done as f64 / total.max(1) as f64,
+            human_seconds(elapsed),
+            human_seconds(left)
+        )
+    }
 }
 
 impl Observer for Progress {
     fn started(&self, to_run: u64, already_done: u64) {
-        let bar = if self.visible {
+        if self.display == Display::Lines {
+            let mut state = self.lines.lock().expect("progress lock");
+            *state = (Instant::now(), Instant::now(), 0, to_run);
+            warn(&format!(
+                "progress: {to_run} points to run ({already_done} already done)"
+            ));
+        }
+        let bar = if self.display == Display::Bar {
             ProgressBar::with_draw_target(Some(to_run), ProgressDrawTarget::stderr())
         } else {
             ProgressBar::hidden()
@@ -102,20 +156,36 @@ impl Observer for Progress {
         if let Some(b) = self.bar.get() {
             b.inc(1);
         }
+        if self.display == Display::Lines {
+            let mut state = self.lines.lock().expect("progress lock");
+            state.2 += 1;
+            let (start, last, done, total) = *state;
+            if last.elapsed().as_secs() >= LINE_INTERVAL_S || done == total {
+                state.1 = Instant::now();
+                warn(&Self::line(start, done, total));
+            }
+        }
     }
 
     fn writing(&self) {
         if let Some(b) = self.bar.get() {
             b.set_message("writing tables");
         }
+        if self.display == Display::Lines {
+            warn("progress: writing tables");
+        }
     }
 }
 
 static CANCEL: AtomicBool = AtomicBool::new(false);
 
-/// Writes to stdout; a closed pipe (`| head`) is not an error of a sweep.
-pub(super) fn say(text: &str) {
-    let _ = std::io::stdout().write_all(text.as_bytes());
+/// Writes to stdout. A closed pipe (`| head`) ends the output quietly (the binary exits
+/// 0 on it); any other failure, such as a full disk, is an error: nothing is lost silently.
+pub(super) fn say(text: &str) -> anyhow::Result<()> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .context("writing to stdout")
 }
 
 /// Writes a line to stderr.
@@ -147,9 +217,11 @@ fn dry_run(spec: &Spec, shard: Option<Shard>, threads: usize) -> String {
             e.n_mc_points
         ),
         format!(
-            "estimated cost: {:.1} core-s (~{:.1} s on {threads} threads)",
-            e.core_seconds,
-            e.core_seconds / threads as f64
+            "estimated cost: {} of CPU (~{} on {threads} threads); memory up to {} per MC \
+             point",
+            human_seconds(e.core_seconds),
+            human_seconds(e.core_seconds / threads as f64),
+            human_bytes(e.max_point_bytes)
         ),
         format!("spec hash: {}", spec.hash()),
         "first rows:".to_owned(),
@@ -179,7 +251,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     };
     if args.dry_run {
         validate_points(&spec, args.shard).map_err(|e| UsageError(e.to_string()))?;
-        say(&dry_run(&spec, args.shard, pool.current_num_threads()));
+        say(&dry_run(&spec, args.shard, pool.current_num_threads()))?;
         return Ok(ExitCode::SUCCESS);
     }
     let out = args
@@ -196,10 +268,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         warn("\ninterrupted: finishing the running points (again to abort)");
     })
     .context("installing the interrupt handler")?;
-    let progress = Progress {
-        bar: OnceLock::new(),
-        visible: !args.quiet && std::io::stdout().is_terminal(),
-    };
+    let progress = Progress::new(args.quiet);
     let opts = RunOptions {
         out_dir: out.clone(),
         resume: args.resume,
@@ -236,7 +305,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             summary.n_resumed,
             summary.elapsed_s,
             out.display()
-        ));
+        ))?;
     }
     if summary.failures.is_empty() {
         Ok(ExitCode::SUCCESS)

@@ -27,6 +27,9 @@ fn law_error(reason: impl Into<String>) -> PhysicsError {
     }
 }
 
+/// Largest |f| of a tabulated law.
+const MAX_FACTOR: f64 = 1000.0;
+
 impl PhaseLaw {
     /// Tabulated law f(x) (linear interpolation, constant beyond the ends). Errors on fewer
     /// than 2 rows, non-increasing x, non-finite values, or x = 1 outside the table. The
@@ -42,6 +45,12 @@ impl PhaseLaw {
         }
         if x.iter().chain(&factor).any(|v| !v.is_finite()) {
             return Err(law_error("values must be finite"));
+        }
+        if factor.iter().any(|f| f.abs() > MAX_FACTOR) {
+            return Err(law_error(
+                "factors must lie in [-1000, 1000] (a delay line spans f = ν/ν0; larger factors \
+                 turn a phase step into thousands of turns)",
+            ));
         }
         if !(x[0] <= 1.0 && 1.0 <= x[x.len() - 1]) {
             return Err(law_error("the table must contain x = 1 (ν0)"));

@@ -55,8 +55,9 @@ impl<'a> Builder<'a> {
     /// Sweep name: the spec's `name`, else the results folder's name.
     pub fn sweep_name(&self) -> String {
         self.ds
-            .meta(c::META_SPEC)
-            .and_then(spec_name)
+            .spec
+            .as_ref()
+            .map(|spec| spec.name.clone())
             .or_else(|| {
                 self.ds
                     .roots
@@ -195,17 +196,6 @@ fn read_ells(ds: &Dataset) -> Result<Vec<f64>> {
             .sort([c::ELL], SortMultipleOptions::default()),
     )?;
     f64_column(&df, c::ELL).map_err(|e| ds.table_error(TableKind::Ell, e))
-}
-
-/// `name = "..."` of the normalized spec (JSON or TOML text).
-fn spec_name(spec: &str) -> Option<String> {
-    if let Ok(serde_json::Value::Object(map)) = serde_json::from_str::<serde_json::Value>(spec) {
-        return map.get("name").and_then(|v| v.as_str()).map(str::to_string);
-    }
-    spec.lines().find_map(|line| {
-        let (key, value) = line.split_once('=')?;
-        (key.trim() == "name").then(|| value.trim().trim_matches('"').to_string())
-    })
 }
 
 /// The numbers of a plot as a table: one row per x, one column per series (and band).

@@ -3,7 +3,7 @@
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
-use bbi_results::ResultsDir;
+use bbi_results::{ResultsDir, Spec};
 use polars::prelude::*;
 
 use crate::columns as c;
@@ -23,6 +23,8 @@ pub struct Dataset {
     pub metadata: Vec<(String, String)>,
     /// Distinct `bbi.spec_hash` values over the parts (more than one means mixed sweeps).
     pub spec_hashes: Vec<String>,
+    /// The normalized spec the tables record (`bbi.spec`), when they record one.
+    pub spec: Option<Spec>,
     /// Latest modification time of the parts' `points.parquet`, in s since the Unix epoch
     /// (the tables hold no timestamps, so that reruns are byte-identical).
     pub written_at: Option<u64>,
@@ -78,11 +80,13 @@ impl Dataset {
             });
         }
         spec_hashes.retain(|h| h != UNRECORDED);
+        let spec = recorded_spec(&parts[0], &metadata)?;
         let ds = Self {
             roots: roots.to_vec(),
             parts,
             metadata,
             spec_hashes,
+            spec,
             written_at,
         };
         ds.check_disjoint()?;
@@ -260,6 +264,20 @@ fn find_parts(root: &Path) -> Result<Vec<PathBuf>> {
     }
     parts.sort();
     Ok(parts)
+}
+
+/// The typed spec of the `bbi.spec` metadata entry; a spec that is recorded but does not
+/// read back is an error (the tables were not written by this version's contract).
+fn recorded_spec(part: &Path, metadata: &[(String, String)]) -> Result<Option<Spec>> {
+    let Some((_, json)) = metadata.iter().find(|(k, _)| k == c::META_SPEC) else {
+        return Ok(None);
+    };
+    Spec::from_normalized_json(json)
+        .map(Some)
+        .map_err(|source| ReportError::Spec {
+            path: ResultsDir::new(part).table(TableKind::Points),
+            source,
+        })
 }
 
 fn read_key_value_metadata(path: &Path) -> Result<Vec<(String, String)>> {

@@ -79,6 +79,14 @@ pub enum ReportError {
         /// The allowed range.
         reason: &'static str,
     },
+    /// The normalized spec recorded in a table's metadata does not read back.
+    #[error("{path}: its bbi.spec metadata is not a normalized bbi spec: {source}")]
+    Spec {
+        /// The table.
+        path: PathBuf,
+        /// The decoding error.
+        source: serde_json::Error,
+    },
     /// The context could not be serialized to JSON.
     #[error("{path}: {source}")]
     Json {

@@ -1,6 +1,7 @@
 //! The grid of a sweep as the report sees it: each parameter's distinct values, the zip
 //! groups, and the reference values at which a figure holds what it does not vary.
 
+use bbi_results::Spec;
 use polars::prelude::*;
 
 use crate::columns as c;
@@ -311,18 +312,10 @@ fn read_params(ds: &Dataset) -> Result<Vec<GridParam>> {
     Ok(grid)
 }
 
-/// Names of the zip groups of the normalized spec (`dims` entries with several
-/// parameters); empty when the spec is not recorded or has no `dims`.
-fn spec_zip_names(spec: &str) -> Vec<Vec<String>> {
-    let Ok(value) = serde_json::from_str::<serde_json::Value>(spec) else {
-        return Vec::new();
-    };
-    value
-        .get("dims")
-        .and_then(|d| d.as_array())
-        .into_iter()
-        .flatten()
-        .filter_map(|dim| dim.as_object())
+/// Names of the zip groups of the normalized spec (dimensions of several parameters).
+fn spec_zip_names(spec: &Spec) -> Vec<Vec<String>> {
+    spec.dims
+        .iter()
         .filter(|dim| dim.len() > 1)
         .map(|dim| dim.keys().cloned().collect())
         .collect()
@@ -331,7 +324,7 @@ fn spec_zip_names(spec: &str) -> Vec<Vec<String>> {
 /// The zip groups among the swept parameters, with their tuples read from the points
 /// table; sets each member's reference to its group's reference tuple.
 fn read_zips(ds: &Dataset, grid: &mut [GridParam]) -> Result<Vec<Zip>> {
-    let Some(spec) = ds.meta(c::META_SPEC) else {
+    let Some(spec) = &ds.spec else {
         return Ok(Vec::new());
     };
     let mut zips = Vec::new();

@@ -16,6 +16,17 @@ pub enum ResultsError {
         /// The underlying error.
         source: std::io::Error,
     },
+    /// Another process writes into the folder.
+    #[error(
+        "{path} is held by another bbi process (pid and host: {holder}); wait for it to \
+         finish, or remove the file if that process is gone"
+    )]
+    Locked {
+        /// The lock file.
+        path: PathBuf,
+        /// Its content: pid and host of the holder.
+        holder: String,
+    },
     /// A file's content could not be decoded.
     #[error("{path}: {message}")]
     Format {

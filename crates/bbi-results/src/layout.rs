@@ -5,6 +5,8 @@ use std::fmt;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
+use crate::error::ResultsError;
+use crate::lock::FolderLock;
 use crate::records::MANIFEST;
 use crate::schema::Table;
 
@@ -43,6 +45,11 @@ impl ResultsDir {
     /// Completed batches of an unfinished run (Arrow IPC files), kept for `--resume`.
     pub fn parts(&self) -> PathBuf {
         self.root.join(".parts")
+    }
+
+    /// Takes the folder's writer lock (creating the folder), held until dropped.
+    pub fn lock(&self) -> Result<FolderLock, ResultsError> {
+        crate::lock::lock(&self.root)
     }
 
     /// Whether every final table is present: the sweep (or shard) completed.

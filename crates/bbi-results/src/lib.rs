@@ -9,6 +9,7 @@
 mod choices;
 mod error;
 mod layout;
+mod lock;
 mod params;
 mod records;
 pub mod schema;
@@ -17,12 +18,13 @@ mod spec;
 pub use choices::{BandShape, Choice, KernelKind, PhaseScheme, ReconstructionChoice, ShifterLaw};
 pub use error::ResultsError;
 pub use layout::{ResultsDir, Shard, folder_name};
+pub use lock::{FolderLock, LOCK_FILE};
 pub use params::{
-    Allowed, DefaultValue, Kind, P, PARAMS, ParamDef, ParamSet, Stage, Value, param_index,
+    Allowed, DefaultValue, Kind, Number, P, PARAMS, ParamDef, ParamSet, Stage, Value, param_index,
     param_names,
 };
 pub use records::{
-    MANIFEST, Manifest, Provenance, RunRecord, rfc3339_utc, shell_join, shell_quote,
+    MANIFEST, Manifest, Provenance, RunRecord, host_name, rfc3339_utc, shell_join, shell_quote,
 };
 pub use spec::{
     DEFAULT_KERNEL_POINTS, DEFAULT_ROW_GROUP_POINTS, Filter, KernelSpec, Location, MAX_POINTS,

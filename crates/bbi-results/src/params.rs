@@ -91,8 +91,24 @@ impl fmt::Display for Value {
         match self {
             Self::Bool(b) => write!(f, "{b}"),
             Self::Int(i) => write!(f, "{i}"),
-            Self::Float(x) => write!(f, "{x}"),
+            Self::Float(x) => write!(f, "{}", Number(*x)),
             Self::Str(s) => write!(f, "{s}"),
+        }
+    }
+}
+
+/// A float for people: plain notation in 1e-5 ≤ |x| < 1e15 (and 0), scientific outside,
+/// so that 1e308 prints as `1e308`, not as 309 digits.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Number(pub f64);
+
+impl fmt::Display for Number {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let x = self.0;
+        if x == 0.0 || !x.is_finite() || (1e-5..1e15).contains(&x.abs()) {
+            write!(f, "{x}")
+        } else {
+            write!(f, "{x:e}")
         }
     }
 }
@@ -684,5 +700,9 @@ mod tests {
         assert!(Value::Float(0.30000000000000004).matches(&Value::Float(0.3)));
         assert!(Value::Int(90).matches(&Value::Float(90.0)));
         assert!(!Value::Float(0.3).matches(&Value::Float(0.31)));
+        assert_eq!(Value::Float(1e308).to_string(), "1e308");
+        assert_eq!(Value::Float(-2.5e-9).to_string(), "-2.5e-9");
+        assert_eq!(Value::Float(0.25).to_string(), "0.25");
+        assert_eq!(Value::Float(90.0).to_string(), "90");
     }
 }

@@ -45,6 +45,22 @@ where
         .join(" ")
 }
 
+/// The kernel's host name, else what `hostname` prints.
+pub fn host_name() -> Option<String> {
+    let from_proc = fs::read_to_string("/proc/sys/kernel/hostname").ok();
+    let name = from_proc.or_else(|| {
+        let out = std::process::Command::new("hostname")
+            .stderr(std::process::Stdio::null())
+            .output()
+            .ok()?;
+        out.status
+            .success()
+            .then(|| String::from_utf8_lossy(&out.stdout).into_owned())
+    })?;
+    let name = name.trim();
+    (!name.is_empty()).then(|| name.to_owned())
+}
+
 /// Seconds since the Unix epoch as an RFC 3339 UTC timestamp (`2026-12-13T15:04:05Z`),
 /// proleptic Gregorian, by H. Hinnant's civil-from-days algorithm.
 pub fn rfc3339_utc(unix_secs: u64) -> String {

@@ -161,7 +161,7 @@ impl McConfig {
         if self.n_maps == 0 {
             return Err(config_error("n_maps", 0, "must be ≥ 1"));
         }
-        Ok(())
+        self.validate_cost()
     }
 
     fn validate_array(&self) -> Result<(), SimError> {
@@ -440,6 +440,14 @@ pub enum SimError {
         /// Its value.
         value: f64,
     },
+    /// The run would need more memory or CPU time than a run may take.
+    #[error("this configuration {what}")]
+    TooLarge {
+        /// The parameter that drives the cost.
+        parameter: &'static str,
+        /// What it needs and what drives it.
+        what: String,
+    },
     /// The design matrix is singular or too ill-conditioned to invert.
     #[error(
         "singular design matrix ({n_unknowns} unknowns, condition number {condition_number:e})"
@@ -456,7 +464,7 @@ impl SimError {
     /// The [`McConfig`] field at fault (`cl_file` for spectrum errors), if one is.
     pub fn parameter(&self) -> Option<&'static str> {
         match self {
-            Self::Config { parameter, .. } => Some(parameter),
+            Self::Config { parameter, .. } | Self::TooLarge { parameter, .. } => Some(parameter),
             Self::Physics(PhysicsError::OutOfRange { parameter, .. }) => Some(match *parameter {
                 "bandwidth" => "bandpass",
                 other => other,

@@ -15,6 +15,7 @@
 
 mod array;
 mod config;
+mod cost;
 mod design;
 mod estimate;
 mod params;
@@ -29,6 +30,7 @@ pub use bbi_results::PhaseScheme;
 pub use config::{
     ClassRow, McConfig, McResult, McSummary, Reconstruction, SampleCount, SimError, SpectrumRow,
 };
+pub use cost::{Cost, MAX_RUN_BYTES, MAX_RUN_CORE_SECONDS, human_bytes, human_seconds};
 pub use design::MAX_CONDITION_NUMBER;
 pub use params::{bandpass, instrument, kernel_model};
 pub use pipeline::{Pipeline, run};

@@ -33,7 +33,7 @@ use rand_distr::StandardNormal;
 use crate::spectrum::Spectrum;
 
 /// Kernels are truncated at this many Gaussian widths s_x (relative value e^{−18}).
-const KERNEL_RADIUS_SIGMAS: f64 = 6.0;
+pub(crate) const KERNEL_RADIUS_SIGMAS: f64 = 6.0;
 
 /// A quadrature node of the band: x = ν/ν0 and weight w (Σ w = 1).
 #[derive(Debug, Clone, Copy, PartialEq)]

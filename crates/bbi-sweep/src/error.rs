@@ -44,6 +44,15 @@ impl SweepError {
         matches!(self, Self::Spec(_) | Self::Conflict(_) | Self::Merge(_))
     }
 
+    /// A held folder lock is a conflict (bad input: another run owns the folder); other
+    /// lock errors are I/O errors.
+    pub(crate) fn locked(err: ResultsError) -> Self {
+        match err {
+            ResultsError::Locked { .. } => Self::Conflict(err.to_string()),
+            other => Self::Results(other),
+        }
+    }
+
     pub(crate) fn io(path: impl Into<PathBuf>, source: std::io::Error) -> Self {
         Self::Io {
             path: path.into(),

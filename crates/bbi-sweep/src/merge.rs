@@ -141,8 +141,8 @@ pub fn merge(inputs: &[PathBuf], out: &Path) -> Result<MergeSummary, SweepError>
     let n = spec.n_points();
     check_each_point_once(&read, n)?;
     let prov = provenance(&read[0]);
+    let _lock = ResultsDir::new(out).lock().map_err(SweepError::locked)?;
     check_out_free(out, &first_hash)?;
-    std::fs::create_dir_all(out).map_err(|e| SweepError::io(out, e))?;
     let mut manifest = Manifest::new(&spec, None, &prov);
     // The shards' runs, each naming its shard: they computed the merged points.
     manifest.runs = read.iter().flat_map(|i| i.runs.iter().cloned()).collect();

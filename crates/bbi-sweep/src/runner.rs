@@ -13,10 +13,10 @@ use rayon::prelude::*;
 
 use bbi_results::schema::Table;
 use bbi_results::{
-    KernelKind, MANIFEST, Manifest, P, PARAMS, Provenance, ResultsDir, RunRecord, Shard, Spec,
-    SpecError, SpecErrors, rfc3339_utc, shell_join,
+    KernelKind, LOCK_FILE, MANIFEST, Manifest, P, PARAMS, Provenance, ResultsDir, RunRecord, Shard,
+    Spec, SpecError, SpecErrors, host_name, rfc3339_utc, shell_join,
 };
-use bbi_sim::{McConfig, Reconstruction, instrument};
+use bbi_sim::{McConfig, instrument};
 
 use crate::arrow::ArrowSchema as _;
 use crate::error::SweepError;
@@ -95,22 +95,6 @@ impl Invocation {
     }
 }
 
-/// The kernel's host name, else what `hostname` prints.
-fn host_name() -> Option<String> {
-    let from_proc = fs::read_to_string("/proc/sys/kernel/hostname").ok();
-    let name = from_proc.or_else(|| {
-        let out = std::process::Command::new("hostname")
-            .stderr(std::process::Stdio::null())
-            .output()
-            .ok()?;
-        out.status
-            .success()
-            .then(|| String::from_utf8_lossy(&out.stdout).into_owned())
-    })?;
-    let name = name.trim();
-    (!name.is_empty()).then(|| name.to_owned())
-}
-
 /// Estimated size and cost of a sweep (for `--dry-run`).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Estimate {
@@ -124,25 +108,15 @@ pub struct Estimate {
     pub n_kernel_rows: u64,
     /// Estimated CPU time in core-seconds.
     pub core_seconds: f64,
+    /// Estimated peak memory of the most demanding MC point, in bytes (a point runs on
+    /// one thread, so a sweep on T threads needs up to T times this).
+    pub max_point_bytes: f64,
 }
 
-/// Rough cost model of one MC point in core-seconds: sky synthesis and sample
-/// accumulation per map, plus the least-squares factorization (U² N_d).
-fn mc_cost_s(p: &Point) -> f64 {
-    let side = (p.i(P::NHorns) as f64).sqrt();
-    let classes = ((2.0 * side - 1.0).powi(2) - 1.0) / 2.0;
-    let nsb = p.i(P::NSubbands) as f64;
-    let kind = McConfig::from_params(p, p.seed).map(|c| c.reconstruction_kind());
-    let per_class = match kind {
-        Ok(Reconstruction::Full) => 8.0 * nsb,
-        Ok(Reconstruction::Monochromatic) => 8.0,
-        Ok(Reconstruction::Extended) | Err(_) => 2.0 * nsb + 6.0,
-    };
-    let unknowns = per_class * classes;
-    let n_d = p.f(P::NSamplesFactor) * unknowns;
-    let maps = p.i(P::NMaps) as f64;
-    let freq = p.i(P::NFreq) as f64;
-    1e-3 + maps * (2e-3 + n_d * freq * classes * 8.0 * 2e-9) + unknowns * unknowns * n_d * 1e-9
+/// The Monte-Carlo cost model of a point (see [`McConfig::cost`]); zero when the point's
+/// configuration is invalid (validation reports it).
+fn mc_cost(p: &Point) -> bbi_sim::Cost {
+    McConfig::from_params(p, p.seed).map_or_else(|_| bbi_sim::Cost::default(), |c| c.cost())
 }
 
 fn analytic_cost_s(spec: &Spec, p: &Point, kernels: bool) -> f64 {
@@ -169,6 +143,7 @@ pub fn estimate(spec: &Spec, shard: Option<Shard>) -> Estimate {
         n_ell_rows: 0,
         n_kernel_rows: 0,
         core_seconds: 0.0,
+        max_point_bytes: 0.0,
     };
     for id in grid.ids(shard) {
         let p = grid.point(id);
@@ -182,8 +157,10 @@ pub fn estimate(spec: &Spec, shard: Option<Shard>) -> Estimate {
             e.n_kernel_rows += (k.ell0.len() * k.n_points * 3) as u64;
         }
         if mc {
+            let cost = mc_cost(&p);
             e.n_mc_points += 1;
-            e.core_seconds += mc_cost_s(&p);
+            e.core_seconds += cost.core_seconds;
+            e.max_point_bytes = e.max_point_bytes.max(cost.bytes);
         }
     }
     e
@@ -274,7 +251,8 @@ fn chunks(spec: &Spec, grid: &Grid, ids: &[u64]) -> Vec<Vec<u64>> {
     for &id in ids {
         let p = grid.point(id);
         let (kernels, mc) = wants(spec, &p);
-        cost += analytic_cost_s(spec, &p, kernels) + if mc { mc_cost_s(&p) } else { 0.0 };
+        cost +=
+            analytic_cost_s(spec, &p, kernels) + if mc { mc_cost(&p).core_seconds } else { 0.0 };
         cur.push(id);
         if cur.len() >= spec.row_group_points || cost >= CHUNK_COST_S {
             out.push(std::mem::take(&mut cur));
@@ -319,6 +297,7 @@ fn refuse_foreign_files(out: &Path) -> Result<(), SweepError> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
         Err(e) => return Err(SweepError::io(out, e)),
     };
+    names.retain(|n| n != LOCK_FILE);
     if names.is_empty() {
         return Ok(());
     }
@@ -384,6 +363,10 @@ pub fn run_sweep(spec: &Spec, opts: &RunOptions<'_>) -> Result<RunSummary, Sweep
         .map_or(0, |d| d.as_secs());
     let start = Instant::now();
     validate_points(spec, opts.shard)?;
+    // Held until the run returns: a second writer into the folder is refused, not mixed in.
+    let _lock = ResultsDir::new(&opts.out_dir)
+        .lock()
+        .map_err(SweepError::locked)?;
     let mut manifest = prepare(spec, opts)?;
     let out = &opts.out_dir;
     let grid = Grid::new(spec);

@@ -2,6 +2,8 @@
 
 use polars::prelude::*;
 
+use bbi_results::BandShape;
+
 use crate::builder::Builder;
 use crate::columns as c;
 use crate::dataset::{TableKind, near, num};
@@ -114,7 +116,7 @@ pub(super) fn ell_curves(
 /// Gaussian bands dashed, top-hat solid (the paper's Fig. 3 convention); solid when only
 /// one band shape was swept.
 pub(super) fn band_stroke(b: &Builder, bandpass: &str) -> Stroke {
-    if several_shapes(b) && bandpass == "gaussian" {
+    if several_shapes(b) && bandpass == BandShape::Gaussian.name() {
         Stroke::Dashed
     } else {
         Stroke::Solid

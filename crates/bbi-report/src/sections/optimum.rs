@@ -202,11 +202,12 @@ fn edge_beams(best: &[Optimum], edge: f64) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use bbi_results::BandShape;
 
     fn row(fwhm: f64, bandwidth: f64, k_sp: f64) -> NoiseRow {
         NoiseRow {
             fwhm,
-            bandpass: "gaussian".to_string(),
+            bandpass: BandShape::Gaussian.name().to_string(),
             bandwidth,
             k_sp,
         }

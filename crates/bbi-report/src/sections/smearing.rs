@@ -7,6 +7,8 @@ use polars::prelude::*;
 
 use super::ell::{self, BandRows, band_stroke, ell_curves};
 use super::optimum::{self, NoiseRow, Optimum};
+use bbi_results::KernelKind;
+
 use crate::builder::Builder;
 use crate::columns as c;
 use crate::context::{Fact, Section, Table};
@@ -79,7 +81,7 @@ pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
         format!("Paper Fig. 3 right.{style} {slice}"),
     )?;
 
-    let refined = GridValue::Text("refined".to_string());
+    let refined = GridValue::Text(KernelKind::Refined.name().to_string());
     let shift_slice = b.slice_text_at(&FREE, Some((c::KERNEL_MODEL, &refined)));
     let shift = shift_curves(b, &refined)?;
     if let Some(shift) = &shift {
@@ -112,7 +114,7 @@ fn shift_curves(b: &Builder, refined: &GridValue) -> Result<Option<BandRows>> {
         .filter(
             col(c::KERNEL_MODEL)
                 .cast(DataType::String)
-                .eq(lit("refined")),
+                .eq(lit(KernelKind::Refined.name())),
         );
     Ok(ell_curves(b, points, &[c::ELL_CENTROID_SHIFT])?.filter(|rows| !rows.is_empty()))
 }

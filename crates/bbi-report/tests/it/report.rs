@@ -521,3 +521,32 @@ fn folders_of_different_sweeps_are_refused() {
     let err = Dataset::open(&[parent]).unwrap_err().to_string();
     assert!(err.contains("no results found"), "{err}");
 }
+
+#[test]
+fn fixture_tables_follow_the_results_contract() {
+    use bbi_results::schema::Table;
+    use polars::prelude::{DataType, ParquetReader, SerReader as _};
+    let dir = write_fixture(&tmp("contract"), 1, ALL);
+    for table in Table::ALL {
+        let path = dir.join(table.file_name());
+        let file = std::fs::File::open(&path).unwrap();
+        let df = ParquetReader::new(file).finish().unwrap();
+        let written: Vec<(String, DataType)> = df
+            .schema()
+            .iter()
+            .map(|(name, dtype)| (name.to_string(), dtype.clone()))
+            .collect();
+        let contract: Vec<(String, DataType)> = table
+            .columns()
+            .iter()
+            .map(|c| (c.name.to_owned(), support::polars_type(c.ty)))
+            .collect();
+        assert_eq!(written, contract, "{}", table.name());
+    }
+    let ds = Dataset::open(&[dir]).unwrap();
+    assert_eq!(
+        ds.spec,
+        Some(support::spec(false)),
+        "the recorded spec reads back"
+    );
+}

@@ -1,7 +1,9 @@
-//! A small, fixed results folder written with polars, shaped like the sweep's store.
+//! A small, fixed results folder written with polars through the results contract:
+//! every column of `points.parquet` from the schema (a test checks the written tables
+//! against it), and a real normalized spec in the metadata.
 //!
-//! The analytic columns follow the closed forms of physics.md (Gaussian κ1, top-hat κ1
-//! with erf, K_sp = κ1^{3/2}, K_sp^SB) so that the figures look like the paper's; the
+//! The analytic columns follow the closed forms of docs/physics.md (Gaussian κ1, top-hat
+//! κ1 with erf, K_sp = κ1^{3/2}, K_sp^SB) so that the figures look like the paper's; the
 //! Monte-Carlo columns are synthetic but deterministic. The report must reproduce these
 //! numbers, never recompute them.
 
@@ -9,7 +11,11 @@ use std::f64::consts::PI;
 use std::fs::File;
 use std::path::{Path, PathBuf};
 
+use std::collections::BTreeMap;
+
 use bbi_report::{Invocation, ReportOptions};
+use bbi_results::schema::{ColumnType, McScalar, Table, col};
+use bbi_results::{P, PARAMS, ParamSet, Spec, Value};
 use polars::prelude::*;
 
 pub const BANDWIDTHS: [f64; 4] = [0.1, 0.2, 0.3, 0.4];
@@ -115,12 +121,60 @@ pub fn grid() -> Vec<Pt> {
 /// Spec hash of the fixture's tables.
 pub const SPEC_HASH: &str = "f1x7u5e";
 
-/// The fixture's spec (no `dims`: the report then treats every swept column as its own
-/// dimension).
-const SPEC: &str = r#"{"name":"fixture","seed":42,"stages":["analytic","mc"]}"#;
+/// The fixture's normalized spec: every swept parameter its own dimension, or, `zipped`,
+/// fwhm_deg and kernel_model swept together as one `[[zip]]` dimension.
+pub fn spec(zipped: bool) -> Spec {
+    let floats = |xs: &[f64]| xs.iter().map(|x| Value::Float(*x)).collect::<Vec<_>>();
+    let names = |xs: &[&str]| xs.iter().map(|x| Value::Str((*x).to_owned())).collect();
+    let one = |p: P, values: Vec<Value>| BTreeMap::from([(p.name().to_owned(), values)]);
+    let fwhm = one(P::FwhmDeg, floats(&FWHMS));
+    let mut dims = vec![
+        one(P::Bandwidth, floats(&BANDWIDTHS)),
+        one(P::Bandpass, names(&BANDPASSES)),
+        one(
+            P::NSubbands,
+            N_SUBBANDS.iter().map(|n| Value::Int(*n)).collect(),
+        ),
+        fwhm,
+        one(P::PhaseLaw, names(&LAWS)),
+    ];
+    if zipped {
+        dims[3].insert(
+            P::KernelModel.name().to_owned(),
+            names(&["approximate", "refined"]),
+        );
+    }
+    let swept: Vec<&String> = dims.iter().flat_map(BTreeMap::keys).collect();
+    let fixed = PARAMS
+        .iter()
+        .zip(fixed_values().values())
+        .filter(|(def, _)| !swept.iter().any(|s| *s == def.name))
+        .map(|(def, v)| (def.name.to_owned(), v.clone()))
+        .collect();
+    Spec {
+        name: "fixture".to_owned(),
+        description: String::new(),
+        seed: 42,
+        stages: vec!["analytic".to_owned(), "mc".to_owned()],
+        ell: ELLS.to_vec(),
+        row_group_points: 256,
+        kernels: None,
+        mc_where: Vec::new(),
+        fixed,
+        dims,
+        locations: std::collections::HashMap::new(),
+    }
+}
 
-/// The zipped fixture's spec: fwhm_deg and kernel_model swept as one `[[zip]]` dimension.
-const ZIPPED_SPEC: &str = r#"{"name":"fixture","seed":42,"stages":["analytic","mc"],"dims":[{"bandwidth":[0.1,0.2,0.3,0.4]},{"bandpass":["gaussian","tophat"]},{"n_subbands":[1,2,4]},{"fwhm_deg":[15.0,20.0],"kernel_model":["approximate","refined"]},{"phase_law":["constant","linear"]}]}"#;
+/// Values of the parameters the fixture does not sweep: the registry defaults, with a
+/// 10-map Monte-Carlo and the refined kernel.
+fn fixed_values() -> ParamSet {
+    let mut p = ParamSet::defaults();
+    p.set(P::NMaps, Value::Int(10)).unwrap();
+    p.set(P::KernelModel, Value::Str("refined".to_owned()))
+        .unwrap();
+    p
+}
 
 fn metadata(hash: &str, spec: &str) -> Vec<(String, String)> {
     vec![
@@ -147,38 +201,123 @@ fn write(dir: &Path, name: &str, mut df: DataFrame, (hash, spec): (&str, &str)) 
 /// File time of the fixture tables: 2026-12-13T11:00:00Z.
 pub const WRITTEN_AT: u64 = 1_797_159_600;
 
+/// The value of a parameter at a point: its swept value, else the fixed one.
+fn param_value(p: &Pt, param: P) -> Value {
+    match param {
+        P::Bandwidth => Value::Float(p.bandwidth),
+        P::Bandpass => Value::Str(p.bandpass.to_owned()),
+        P::NSubbands => Value::Int(p.n_subbands),
+        P::FwhmDeg => Value::Float(p.fwhm),
+        P::PhaseLaw => Value::Str(p.law.to_owned()),
+        P::KernelModel => Value::Str(p.kernel_model.to_owned()),
+        other => fixed_values().get(other).clone(),
+    }
+}
+
+/// A parameter column from the registry's kind.
+fn param_column(name: &str, values: &[Value]) -> Column {
+    let name = PlSmallStr::from(name);
+    match values.first() {
+        Some(Value::Float(_)) => Column::new(
+            name,
+            values
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect::<Vec<_>>(),
+        ),
+        Some(Value::Int(_)) => Column::new(
+            name,
+            values
+                .iter()
+                .map(|v| v.as_i64().unwrap())
+                .collect::<Vec<_>>(),
+        ),
+        Some(Value::Bool(_)) => Column::new(
+            name,
+            values
+                .iter()
+                .map(|v| v.as_bool().unwrap())
+                .collect::<Vec<_>>(),
+        ),
+        _ => Column::new(
+            name,
+            values
+                .iter()
+                .map(|v| v.as_str().unwrap().to_owned())
+                .collect::<Vec<_>>(),
+        ),
+    }
+}
+
+/// The points table: every column of the contract, in its order.
 fn points_df(pts: &[Pt]) -> DataFrame {
-    let status: Vec<&str> = pts
-        .iter()
-        .map(|p| if p.ok() { "ok" } else { "failed" })
-        .collect();
-    let error: Vec<Option<&str>> = pts
-        .iter()
-        .map(|p| (!p.ok()).then_some("singular design matrix (condition number 3.2e17)"))
-        .collect();
-    let leakage: Vec<Option<f64>> = pts
-        .iter()
-        .map(|p| (p.has_mc() && p.ok()).then(|| p.leakage()))
-        .collect();
-    df!(
-        "point_id" => pts.iter().map(|p| p.id).collect::<Vec<_>>(),
-        "bandwidth" => pts.iter().map(|p| p.bandwidth).collect::<Vec<_>>(),
-        "bandpass" => pts.iter().map(|p| p.bandpass).collect::<Vec<_>>(),
-        "n_subbands" => pts.iter().map(|p| p.n_subbands).collect::<Vec<_>>(),
-        "fwhm_deg" => pts.iter().map(|p| p.fwhm).collect::<Vec<_>>(),
-        "nu0_ghz" => vec![90.0; pts.len()],
-        "phase_law" => pts.iter().map(|p| p.law).collect::<Vec<_>>(),
-        "n_horns" => vec![16i64; pts.len()],
-        "n_maps" => vec![10i64; pts.len()],
-        "kernel_model" => pts.iter().map(|p| p.kernel_model).collect::<Vec<_>>(),
-        "mc_run" => pts.iter().map(Pt::has_mc).collect::<Vec<_>>(),
-        "seed" => pts.iter().map(|p| 1000 + p.id).collect::<Vec<_>>(),
-        "leakage" => leakage,
-        "status" => status,
-        "error" => error,
-        "elapsed_s" => pts.iter().map(|p| 0.01 + 0.001 * p.id as f64).collect::<Vec<_>>(),
-    )
-    .unwrap()
+    let mut columns: Vec<Column> = Vec::new();
+    for c in Table::Points.columns() {
+        let name = PlSmallStr::from(c.name);
+        let column = if let Some(i) = bbi_results::param_index(c.name) {
+            let values: Vec<Value> = pts.iter().map(|p| param_value(p, P::ALL[i])).collect();
+            param_column(c.name, &values)
+        } else if let Some(scalar) = McScalar::ALL.iter().find(|m| m.name() == c.name) {
+            // The fixture records the leakage of its MC points; other MC scalars are null.
+            let values: Vec<Option<f64>> = pts
+                .iter()
+                .map(|p| {
+                    (*scalar == McScalar::Leakage && p.has_mc() && p.ok()).then(|| p.leakage())
+                })
+                .collect();
+            if scalar.is_count() {
+                Column::new(
+                    name,
+                    values
+                        .iter()
+                        .map(|v| v.map(|x| x as i64))
+                        .collect::<Vec<_>>(),
+                )
+            } else {
+                Column::new(name, values)
+            }
+        } else {
+            match c.name {
+                col::POINT_ID => Column::new(name, pts.iter().map(|p| p.id).collect::<Vec<_>>()),
+                col::SEED => Column::new(name, pts.iter().map(|p| 1000 + p.id).collect::<Vec<_>>()),
+                col::MC_RUN => Column::new(name, pts.iter().map(Pt::has_mc).collect::<Vec<_>>()),
+                col::STATUS => Column::new(
+                    name,
+                    pts.iter()
+                        .map(|p| if p.ok() { "ok" } else { "failed" })
+                        .collect::<Vec<_>>(),
+                ),
+                col::ERROR => Column::new(
+                    name,
+                    pts.iter()
+                        .map(|p| {
+                            (!p.ok()).then_some("singular design matrix (condition number 3.2e17)")
+                        })
+                        .collect::<Vec<_>>(),
+                ),
+                col::ELAPSED_S => Column::new(
+                    name,
+                    pts.iter()
+                        .map(|p| 0.01 + 0.001 * p.id as f64)
+                        .collect::<Vec<_>>(),
+                ),
+                other => panic!("the fixture does not write column {other}"),
+            }
+        };
+        columns.push(column);
+    }
+    DataFrame::new_infer_height(columns).unwrap()
+}
+
+/// The polars type of a contract column type.
+pub fn polars_type(ty: ColumnType) -> DataType {
+    match ty {
+        ColumnType::UInt64 => DataType::UInt64,
+        ColumnType::Int64 => DataType::Int64,
+        ColumnType::Float64 => DataType::Float64,
+        ColumnType::Utf8 => DataType::String,
+        ColumnType::Boolean => DataType::Boolean,
+    }
 }
 
 fn ell_df(pts: &[Pt]) -> DataFrame {
@@ -243,7 +382,7 @@ fn kernels_df(pts: &[Pt]) -> DataFrame {
 }
 
 fn mc_df(pts: &[Pt]) -> DataFrame {
-    let (mut id, mut rec, mut spec) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut id, mut rec, mut spec, mut classes) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut cols: [Vec<f64>; 5] = Default::default();
     let sigma = 1.0 / 10f64.sqrt();
     for p in pts.iter().filter(|p| p.ok() && p.has_mc()) {
@@ -269,6 +408,7 @@ fn mc_df(pts: &[Pt]) -> DataFrame {
                 id.push(p.id);
                 rec.push(recon);
                 spec.push(s);
+                classes.push(2 + j as i64);
                 for (col, v) in cols.iter_mut().zip([l, c, c * (1.0 + r), r, sigma]) {
                     col.push(v);
                 }
@@ -279,6 +419,7 @@ fn mc_df(pts: &[Pt]) -> DataFrame {
     df!(
         "point_id" => id, "reconstruction" => rec, "spectrum" => spec, "ell" => ell,
         "cl_in" => cin, "cl_rec" => crec, "rel_err" => rel, "rel_err_expected" => exp,
+        "n_classes" => classes,
     )
     .unwrap()
 }
@@ -302,7 +443,13 @@ pub fn write_fixture(dir: &Path, shards: usize, tables: Tables) -> PathBuf {
 
 /// [`write_fixture`] with the tables recording `hash` as their spec hash.
 pub fn write_fixture_hashed(dir: &Path, shards: usize, tables: Tables, hash: &str) -> PathBuf {
-    write_points(dir, shards, tables, (hash, SPEC), &grid())
+    write_points(
+        dir,
+        shards,
+        tables,
+        (hash, &spec(false).normalized_json()),
+        &grid(),
+    )
 }
 
 /// The fixture with fwhm_deg and kernel_model zipped: (15, approximate), (20, refined).
@@ -315,7 +462,7 @@ pub fn write_zipped_fixture(dir: &Path) -> PathBuf {
             "refined"
         };
     }
-    write_points(dir, 1, ALL, ("z1pp3d", ZIPPED_SPEC), &pts)
+    write_points(dir, 1, ALL, ("z1pp3d", &spec(true).normalized_json()), &pts)
 }
 
 fn write_points(

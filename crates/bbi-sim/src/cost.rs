@@ -1,0 +1,203 @@
+//! What one Monte-Carlo run will need, from its configuration alone: memory and CPU time,
+//! estimated before anything is allocated, so that `bbi mc`, sweep specs and `--dry-run`
+//! refuse or report a run that cannot finish on the machine.
+
+use crate::design::Layout;
+use crate::sky::KERNEL_RADIUS_SIGMAS;
+use crate::{McConfig, SimError};
+
+/// Largest memory a run may need: a third of the 24 GiB of the machines bbi is
+/// designed for, leaving room for parallel sweep points.
+pub const MAX_RUN_BYTES: f64 = 8.0 * 1024.0 * 1024.0 * 1024.0;
+
+/// Longest a run may take, in core-seconds (one core-week): beyond it a sweep point
+/// would never finish and the configuration is almost surely a mistake.
+pub const MAX_RUN_CORE_SECONDS: f64 = 7.0 * 86_400.0;
+
+/// Estimated needs of one run.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Cost {
+    /// Peak memory in bytes (design matrix and its factorization, samples, sky modes).
+    pub bytes: f64,
+    /// CPU time in core-seconds (a model fitted on this code, good to a factor ~2).
+    pub core_seconds: f64,
+    /// Unknowns of the design matrix.
+    pub n_unknowns: f64,
+    /// Bolometer samples N_d.
+    pub n_samples: f64,
+    /// Entries of the sky's uv engine: (class, frequency node, uv mode) triples.
+    pub sky_entries: f64,
+}
+
+impl McConfig {
+    /// The estimated memory and time of this configuration (counts as floats, so that
+    /// absurd inputs give large numbers rather than overflows).
+    pub fn cost(&self) -> Cost {
+        let side = self.side() as f64;
+        let n_classes = ((2.0 * side - 1.0).powi(2) - 1.0) / 2.0;
+        let layout = Layout {
+            kind: self.reconstruction_kind(),
+            n_classes: 1,
+            n_sub: self.n_subbands,
+            auto_terms: false,
+        };
+        let n_unknowns =
+            layout.n_unknowns() as f64 * n_classes + if self.auto_terms { 3.0 } else { 0.0 };
+        let n_samples = match self.n_samples {
+            crate::SampleCount::Absolute(n) => n as f64,
+            crate::SampleCount::Factor(f) => (f * n_unknowns).ceil(),
+        };
+        // Each (class, node) kernel covers a disc of KERNEL_RADIUS_SIGMAS beam σ in the uv
+        // plane: π r² / step² modes with r = K/√(2πΩ), step = uv_step/√Ω.
+        let per_kernel = KERNEL_RADIUS_SIGMAS.powi(2) / (2.0 * self.uv_step * self.uv_step);
+        let sky_entries = n_classes * self.n_freq as f64 * per_kernel;
+        let maps = self.n_maps as f64;
+        let bytes = 8.0 * n_samples * n_unknowns * 2.0
+            + 8.0 * 3.0 * n_samples * maps
+            + 24.0 * sky_entries
+            + 16.0 * 8.0 * n_classes * maps;
+        let core_seconds = 1e-3
+            + maps * (2e-3 + n_samples * self.n_freq as f64 * n_classes * 8.0 * 2e-9)
+            + maps * sky_entries * 4e-9
+            + n_unknowns * n_unknowns * n_samples * 1e-9;
+        Cost {
+            bytes,
+            core_seconds,
+            n_unknowns,
+            n_samples,
+            sky_entries,
+        }
+    }
+
+    /// Refuses a configuration whose run would need more than [`MAX_RUN_BYTES`] or
+    /// [`MAX_RUN_CORE_SECONDS`], naming what drives the cost.
+    pub(crate) fn validate_cost(&self) -> Result<(), SimError> {
+        let cost = self.cost();
+        let (parameter, driver) = self.cost_driver(&cost);
+        let limit = if !(cost.bytes <= MAX_RUN_BYTES) {
+            format!(
+                "about {} of memory (limit {})",
+                human_bytes(cost.bytes),
+                human_bytes(MAX_RUN_BYTES)
+            )
+        } else if !(cost.core_seconds <= MAX_RUN_CORE_SECONDS) {
+            format!(
+                "about {} of CPU time (limit {})",
+                human_seconds(cost.core_seconds),
+                human_seconds(MAX_RUN_CORE_SECONDS)
+            )
+        } else {
+            return Ok(());
+        };
+        Err(SimError::TooLarge {
+            parameter,
+            what: format!("needs {limit}, mostly for {driver}"),
+        })
+    }
+
+    /// The parameter that drives the cost, and what it makes large.
+    fn cost_driver(&self, cost: &Cost) -> (&'static str, String) {
+        let design = 16.0 * cost.n_samples * cost.n_unknowns;
+        let samples = 24.0 * cost.n_samples * self.n_maps as f64;
+        let sky = 24.0 * cost.sky_entries;
+        let matrix = format!("{:.3e} × {:.3e}", cost.n_samples, cost.n_unknowns);
+        if sky >= design && sky >= samples {
+            let what = format!(
+                "{:.3e} sky entries (uv_step = {})",
+                cost.sky_entries,
+                bbi_results::Number(self.uv_step)
+            );
+            ("uv_step", what)
+        } else if samples >= design {
+            let what = format!(
+                "the samples of {} maps ({matrix} design matrix)",
+                self.n_maps
+            );
+            ("n_maps", what)
+        } else if matches!(self.n_samples, crate::SampleCount::Absolute(_)) {
+            ("n_samples", format!("the {matrix} design matrix"))
+        } else {
+            (
+                "n_horns",
+                format!("the {matrix} design matrix (n_horns = {})", self.n_horns),
+            )
+        }
+    }
+}
+
+/// Bytes with a binary unit: `512 B`, `3.2 GiB`, `1.5e6 TiB`.
+pub fn human_bytes(bytes: f64) -> String {
+    const UNITS: [&str; 5] = ["B", "KiB", "MiB", "GiB", "TiB"];
+    let mut value = bytes;
+    let mut unit = 0;
+    while value >= 1024.0 && unit + 1 < UNITS.len() {
+        value /= 1024.0;
+        unit += 1;
+    }
+    if value >= 1e4 {
+        format!("{value:.1e} {}", UNITS[unit])
+    } else if unit == 0 {
+        format!("{value:.0} B")
+    } else {
+        format!("{value:.1} {}", UNITS[unit])
+    }
+}
+
+/// Seconds in the largest fitting unit: `0.8 s`, `12 min`, `3.5 h`, `2.1 days`.
+pub fn human_seconds(seconds: f64) -> String {
+    if seconds < 60.0 {
+        format!("{seconds:.1} s")
+    } else if seconds < 3600.0 {
+        format!("{:.0} min", seconds / 60.0)
+    } else if seconds < 86_400.0 {
+        format!("{:.1} h", seconds / 3600.0)
+    } else if seconds < 1e4 * 86_400.0 {
+        format!("{:.1} days", seconds / 86_400.0)
+    } else {
+        format!("{:.1e} days", seconds / 86_400.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_paper_configuration_is_cheap_and_its_counts_are_exact() {
+        let c = McConfig::default().cost();
+        assert_eq!(c.n_unknowns, 192.0);
+        assert_eq!(c.n_samples, 768.0);
+        assert!(c.bytes < 64e6, "{}", human_bytes(c.bytes));
+        assert!(c.core_seconds < 5.0, "{}", c.core_seconds);
+    }
+
+    #[test]
+    fn absurd_sizes_are_refused_before_allocation() {
+        let huge_maps = McConfig {
+            n_maps: 100_000_000_000,
+            ..McConfig::default()
+        };
+        let fine_grid = McConfig {
+            uv_step: 1e-9,
+            ..McConfig::default()
+        };
+        let many_samples = McConfig {
+            n_samples: crate::SampleCount::Absolute(10_000_000_000),
+            ..McConfig::default()
+        };
+        for config in [huge_maps, fine_grid, many_samples] {
+            let err = config.validate_cost().unwrap_err().to_string();
+            assert!(err.contains("limit"), "{err}");
+        }
+        assert!(McConfig::default().validate_cost().is_ok());
+    }
+
+    #[test]
+    fn human_units() {
+        assert_eq!(human_bytes(512.0), "512 B");
+        assert_eq!(human_bytes(3.5 * 1024.0 * 1024.0 * 1024.0), "3.5 GiB");
+        assert_eq!(human_seconds(0.84), "0.8 s");
+        assert_eq!(human_seconds(720.0), "12 min");
+        assert_eq!(human_seconds(5.24e8), "6064.8 days");
+    }
+}
