@@ -6,7 +6,7 @@ use std::process::ExitCode;
 
 use anyhow::Context as _;
 use bbi_physics::{Bandpass, BandwidthConvention, PhaseLaw};
-use bbi_results::schema::McScalar;
+use bbi_results::schema::{McScalar, col};
 use bbi_results::{
     BandShape, P, ParamSet, PhaseScheme, ReconstructionChoice, ShifterLaw, Value as Param,
 };
@@ -19,7 +19,8 @@ use super::usage;
 
 /// Shown by `bbi mc --help` after the output fields ([`fields_help`]).
 const CONVENTIONS: &str = "\
-With --spectra also the binned spectra rows (the mc_spectra.parquet columns; C_ℓ in μK²).
+With --spectra also the binned spectra rows (the mc_spectra.parquet columns: cl_in and
+cl_rec in μK²).
 
 Conventions (docs/conventions.md):
   bandwidth  paper b = Δν/ν0 with Δν = ∫J dν / J(ν0); a Gaussian of b = 0.2 has
@@ -451,7 +452,13 @@ fn table(echo: &[(&'static str, Value)], result: &McResult, spectra: bool) -> St
         let _ = writeln!(
             out,
             "\n{:<8} {:>8} {:>13} {:>13} {:>10} {:>10} {:>4}",
-            "spectrum", "ell", "cl_in_uk2", "cl_rec_uk2", "rel_err", "expected", "n"
+            col::SPECTRUM,
+            col::ELL,
+            col::CL_IN,
+            col::CL_REC,
+            col::REL_ERR,
+            "expected",
+            "n"
         );
         for r in &result.spectra {
             let _ = writeln!(

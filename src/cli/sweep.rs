@@ -3,9 +3,9 @@
 use std::io::{IsTerminal, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Mutex, OnceLock};
 use std::time::Instant;
-use std::sync::atomic::{AtomicBool, Ordering};
 
 use anyhow::Context;
 use bbi_results::{Provenance, ResultsDir, Shard, Spec};
@@ -193,6 +193,23 @@ pub(super) fn warn(text: &str) {
     let _ = writeln!(std::io::stderr(), "{text}");
 }
 
+/// The parameter values of the first `limit` failed points, one line each.
+fn failed_values(spec: &Spec, failures: &[(u64, String)], limit: usize) -> String {
+    let grid = Grid::new(spec);
+    let mut lines: Vec<String> = failures
+        .iter()
+        .take(limit)
+        .map(|(id, _)| format!("  point {id}: {}", describe(spec, &grid.point(*id))))
+        .collect();
+    if failures.len() > limit {
+        lines.push(format!(
+            "  ... and {} more (see points.parquet)",
+            failures.len() - limit
+        ));
+    }
+    format!("failed points' values:\n{}", lines.join("\n"))
+}
+
 /// The `--dry-run` report (written at once, so that `| head` does not break it).
 fn dry_run(spec: &Spec, shard: Option<Shard>, threads: usize) -> String {
     let e = estimate(spec, shard);
@@ -311,6 +328,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         Ok(ExitCode::SUCCESS)
     } else {
         warn(&failure_report(&summary.failures, 10));
+        warn(&failed_values(&spec, &summary.failures, 5));
         Ok(ExitCode::from(3))
     }
 }

@@ -7,6 +7,7 @@
 
 mod eval;
 mod example_spec;
+mod hardening;
 mod mc;
 mod report;
 mod slurm;

@@ -128,7 +128,7 @@ fn table_is_the_default_format() {
     ] {
         assert!(text.contains(line), "{line:?} in {text}");
     }
-    assert!(text.contains("leakage") && text.contains("cl_rec_uk2"));
+    assert!(text.contains("leakage") && text.contains("cl_rec"));
 }
 
 #[test]

@@ -179,6 +179,7 @@ try:
     assert types["bandpass"] == "string" and types["n_subbands"] == "int64", types
     assert types["mc_run"] == "bool" and types["leakage"] == "double", types
     assert t.num_rows == 32
+    assert t.schema.metadata[b"bbi.table"] == b"points", t.schema.metadata
     meta = pq.read_metadata(d + "/ell.parquet").metadata
     assert meta[b"bbi.schema_version"] == b"1", meta
     assert meta[b"bbi.git_sha"] == b"e2e-test-sha", meta

@@ -90,7 +90,60 @@ impl Dataset {
             written_at,
         };
         ds.check_disjoint()?;
+        ds.check_complete()?;
         Ok(ds)
+    }
+
+    /// The same completeness rules as `bbi merge`: no unfinished run, every table the
+    /// sweep's stages write, and every point of the spec. A report over part of a sweep
+    /// would state conclusions the full grid may contradict.
+    fn check_complete(&self) -> Result<()> {
+        let incomplete = |what: String| Err(ReportError::Incomplete { what });
+        for part in &self.parts {
+            let dir = ResultsDir::new(part);
+            if dir.parts().exists() {
+                return incomplete(format!(
+                    "{}: an unfinished or interrupted run (its .parts/ folder is still there); \
+                     finish it with `bbi sweep SPEC --out {} --resume`",
+                    part.display(),
+                    part.display()
+                ));
+            }
+            let mut needed = vec![TableKind::Points];
+            if self.spec.as_ref().is_none_or(Spec::runs_analytic) {
+                needed.push(TableKind::Ell);
+            }
+            if self.spec.as_ref().is_some_and(Spec::runs_mc) {
+                needed.push(TableKind::McSpectra);
+            }
+            if let Some(t) = needed.iter().find(|t| !dir.table(**t).is_file()) {
+                return incomplete(format!(
+                    "{}: {} is missing although the sweep's stages write it",
+                    part.display(),
+                    t.file_name()
+                ));
+            }
+        }
+        let Some(spec) = &self.spec else {
+            return Ok(());
+        };
+        let expected = spec.n_points();
+        let found = self.count_points()?;
+        if found < expected {
+            return incomplete(format!(
+                "the folders hold {found} of the {expected} points of sweep {}: give every \
+                 shard folder (or the sweep folder holding shards/), or merge them with \
+                 `bbi merge` first",
+                spec.name
+            ));
+        }
+        Ok(())
+    }
+
+    /// Rows of the points tables over every part.
+    fn count_points(&self) -> Result<u64> {
+        let ids = self.points()?.select([col(c::POINT_ID)]);
+        Ok(self.collect(TableKind::Points, ids)?.height() as u64)
     }
 
     /// Parts of one sweep must hold different points (shards), not the same ones twice

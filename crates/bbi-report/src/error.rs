@@ -13,6 +13,23 @@ pub enum ReportError {
         /// The folder given by the user.
         path: PathBuf,
     },
+    /// The folders do not hold the complete results of their sweep.
+    #[error("{what}")]
+    Incomplete {
+        /// What is missing, and how to complete it.
+        what: String,
+    },
+    /// The output folder holds files the report did not write.
+    #[error(
+        "{path} holds files that bbi report did not write ({found}); choose an empty or new \
+         --out folder"
+    )]
+    ForeignOutput {
+        /// The output folder.
+        path: PathBuf,
+        /// Some of the files found.
+        found: String,
+    },
     /// The folders hold results of different sweeps (different `bbi.spec_hash`).
     #[error(
         "the folders hold different sweeps (bbi.spec_hash in brackets), report each separately: {parts}"
@@ -103,6 +120,8 @@ impl ReportError {
         matches!(
             self,
             Self::NoResults { .. }
+                | Self::Incomplete { .. }
+                | Self::ForeignOutput { .. }
                 | Self::NotAFolder { .. }
                 | Self::MixedSweeps { .. }
                 | Self::OverlappingParts { .. }

@@ -172,8 +172,50 @@ fn markdown_cell(value: &str) -> String {
     value.replace('|', "\\|").replace('\n', " ")
 }
 
+/// A report folder holds only what a report writes: its pages, its figures and the
+/// context dump. Anything else (a results folder, someone's files) is not overwritten.
+fn refuse_foreign_output(out: &Path, svgs: &[Svg]) -> Result<()> {
+    let io = |source| ReportError::Io {
+        path: out.to_path_buf(),
+        source,
+    };
+    let entries = match std::fs::read_dir(out) {
+        Ok(entries) => entries,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
+        Err(e) => return Err(io(e)),
+    };
+    let ours = |name: &str| {
+        matches!(name, "index.html" | "report.md" | "context.json")
+            || std::path::Path::new(name)
+                .extension()
+                .is_some_and(|e| e.eq_ignore_ascii_case("svg"))
+            || svgs.iter().any(|s| s.file == name)
+    };
+    let mut foreign = Vec::new();
+    for entry in entries {
+        let name = entry
+            .map_err(io)?
+            .file_name()
+            .to_string_lossy()
+            .into_owned();
+        if !ours(&name) {
+            foreign.push(name);
+        }
+    }
+    if foreign.is_empty() {
+        return Ok(());
+    }
+    foreign.sort();
+    foreign.truncate(5);
+    Err(ReportError::ForeignOutput {
+        path: out.to_path_buf(),
+        found: foreign.join(", "),
+    })
+}
+
 /// Writes the report folder: the SVGs, then `index.html` and/or `report.md`, and
-/// `context.json` when asked. Returns the files written, in that order.
+/// `context.json` when asked. Returns the files written, in that order. Refuses a folder
+/// holding anything else.
 pub fn write_report(
     ctx: &ReportContext,
     svgs: &[Svg],
@@ -182,6 +224,7 @@ pub fn write_report(
     formats: Formats,
     dump_context: bool,
 ) -> Result<Vec<PathBuf>> {
+    refuse_foreign_output(out, svgs)?;
     std::fs::create_dir_all(out).map_err(|source| ReportError::Io {
         path: out.to_path_buf(),
         source,

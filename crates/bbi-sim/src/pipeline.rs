@@ -110,6 +110,11 @@ impl Pipeline {
             n_samples,
             &mut stream_rng(config.seed, Stream::Phases, 0),
         );
+        let source = config.cl_file.as_ref().map_or_else(
+            || "the built-in spectrum".to_owned(),
+            |p| p.display().to_string(),
+        );
+        spectrum.check_covers(ell_reach(&classes, &nodes, &beam), &source)?;
         let solver = Solver::new(layout.design_matrix(&seq, phi0, &band_factor))?;
         let mut points: Vec<[f64; 2]> = classes.iter().map(|c| c.u).collect();
         let auto = config.auto_terms.then(|| {
@@ -277,6 +282,19 @@ impl Pipeline {
         result.summary.elapsed_s = start.elapsed().as_secs_f64();
         result
     }
+}
+
+/// The largest ℓ where the kernels carry power: the longest baseline at the highest
+/// frequency node, plus 3 beam σ of the uv-plane kernel there.
+fn ell_reach(classes: &[crate::BaselineClass], nodes: &[FreqNode], beam: &Beam) -> f64 {
+    let u_max = classes
+        .iter()
+        .map(|c| c.u[0].hypot(c.u[1]))
+        .fold(0.0, f64::max);
+    nodes
+        .iter()
+        .map(|n| 2.0 * PI * (n.x * u_max + 3.0 / (2.0 * PI * beam.omega_at(n.x)).sqrt()))
+        .fold(0.0, f64::max)
 }
 
 /// Runs one configuration: deterministic given `config.seed`, single-threaded, so the

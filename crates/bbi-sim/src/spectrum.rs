@@ -132,6 +132,18 @@ impl Spectrum {
             if row[0] < 0.0 || row[1] < 0.0 || row[2] < 0.0 {
                 return Err(bad(line_no, "negative auto spectrum".to_owned()));
             }
+            // A TE beyond √(TT·EE) is no covariance: refuse it rather than clamp silently
+            // (a relative 1e-6 allows the rounding of printed tables).
+            if row[3].abs() > (row[0] * row[1]).sqrt() * (1.0 + 1e-6) {
+                return Err(bad(
+                    line_no,
+                    format!(
+                        "|TE| = {} exceeds √(TT·EE) = {}: not a valid covariance",
+                        row[3].abs(),
+                        (row[0] * row[1]).sqrt()
+                    ),
+                ));
+            }
             d_ell.push(row);
         }
         let Some(ell_min) = ell_min else {
@@ -148,8 +160,28 @@ impl Spectrum {
         (self.ell_min + self.d_ell.len() - 1) as f64
     }
 
+    /// Refuses a spectrum that stops before `ell_needed`: beyond its last row the power
+    /// would be taken as zero and every estimate of the affected classes would be empty.
+    pub fn check_covers(&self, ell_needed: f64, source: &str) -> Result<(), SimError> {
+        if ell_needed <= self.ell_max() {
+            return Ok(());
+        }
+        Err(SimError::Spectrum {
+            source_name: source.to_owned(),
+            line: 0,
+            reason: format!(
+                "tabulated up to ℓ = {}, but the instrument's kernels reach ℓ ≈ {:.0} (its \
+                 longest baseline at the top of the band, plus 3 beam σ); give a spectrum \
+                 that covers it",
+                self.ell_max(),
+                ell_needed.ceil()
+            ),
+        })
+    }
+
     /// C_ℓ at a real ℓ; zero outside the tabulated range and below ℓ = 2 (no monopole or
-    /// dipole). |C_TE| ≤ √(C_TT C_EE) is enforced so every realization is well defined.
+    /// dipole). Rows are checked for |TE| ≤ √(TT·EE) when read; the clamp here only keeps
+    /// the interpolation's rounding from breaking it.
     pub fn cl(&self, ell: f64) -> Cl {
         let lo = self.ell_min.max(2) as f64;
         if !(ell >= lo && ell <= self.ell_max()) {
@@ -216,6 +248,21 @@ mod tests {
         assert_eq!(
             CambLayout::from_file_name(Path::new("x/test_scalCls.dat")),
             CambLayout::Scalar
+        );
+    }
+
+    #[test]
+    fn an_invalid_te_and_a_short_spectrum_are_refused() {
+        let err = Spectrum::from_camb_text("2 1 1 0 1\n3 4 1 0 3\n", CambLayout::Lensed)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("line 2") && err.contains("exceeds"), "{err}");
+        let s = Spectrum::wmap5_default();
+        assert!(s.check_covers(2000.0, "built-in").is_ok());
+        let err = s.check_covers(2500.4, "built-in").unwrap_err().to_string();
+        assert!(
+            err.contains("up to ℓ = 2000") && err.contains("2501"),
+            "{err}"
         );
     }
 

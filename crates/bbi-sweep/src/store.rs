@@ -376,6 +376,7 @@ fn write_parquet(
     table: Table,
     groups: &[RecordBatch],
     props: WriterProperties,
+    schema_meta: Vec<(String, String)>,
 ) -> Result<(), SweepError> {
     use parquet::arrow::arrow_writer::{ArrowColumnChunk, compute_leaves};
     use rayon::prelude::*;
@@ -383,9 +384,12 @@ fn write_parquet(
     let fmt = |e: parquet::errors::ParquetError| SweepError::format(&tmp, e);
     let file = File::create(&tmp).map_err(|e| SweepError::io(&tmp, e))?;
     let schema = table.schema();
+    let with_meta = Arc::new(schema.as_ref().clone().with_metadata(
+        schema_meta.into_iter().collect::<arrow_schema::Metadata>(),
+    ));
     let (mut writer, factory) = ArrowWriter::try_new(
         BufWriter::with_capacity(1 << 20, file),
-        schema.clone(),
+        with_meta,
         Some(props),
     )
     .and_then(ArrowWriter::into_serialized_writer)
@@ -454,8 +458,15 @@ pub(crate) fn write_tables(
                 let schema = table.schema();
                 let groups = regroup(&schema, batches_of(table), &starts)
                     .map_err(|e| SweepError::format(&path, e))?;
-                let props = writer_properties(table, metadata(spec, prov, table));
-                write_parquet(&path, table, &groups, props)
+                let kv = metadata(spec, prov, table);
+                // Also on the Arrow schema, where pyarrow's `schema.metadata` finds it;
+                // DuckDB and polars read the file's key–value pairs.
+                let schema_meta: Vec<(String, String)> = kv
+                    .iter()
+                    .map(|k| (k.key.clone(), k.value.clone().unwrap_or_default()))
+                    .collect();
+                let props = writer_properties(table, kv);
+                write_parquet(&path, table, &groups, props, schema_meta)
             })
             .collect()
     };

@@ -550,3 +550,62 @@ fn fixture_tables_follow_the_results_contract() {
         "the recorded spec reads back"
     );
 }
+
+/// The error of opening `roots`, as text.
+fn open_error(roots: &[std::path::PathBuf]) -> String {
+    Dataset::open(roots).unwrap_err().to_string()
+}
+
+#[test]
+fn part_of_a_sweep_is_refused_as_merge_would() {
+    let dir = write_fixture(&tmp("two-of-three"), 3, ALL);
+    let shards = dir.join("shards");
+    let err = open_error(&[shards.join("0"), shards.join("1")]);
+    assert!(err.contains("of the 96 points of sweep fixture"), "{err}");
+    assert!(err.contains("bbi merge"), "{err}");
+
+    let unfinished = write_fixture(&tmp("unfinished"), 1, ALL);
+    std::fs::create_dir_all(unfinished.join(".parts")).unwrap();
+    let err = open_error(&[unfinished]);
+    assert!(err.contains("unfinished or interrupted run"), "{err}");
+    assert!(err.contains("--resume"), "{err}");
+
+    let no_mc = write_fixture(&tmp("mc-deleted"), 1, ALL);
+    std::fs::remove_file(no_mc.join("mc_spectra.parquet")).unwrap();
+    let err = open_error(&[no_mc]);
+    assert!(err.contains("mc_spectra.parquet is missing"), "{err}");
+}
+
+#[test]
+fn a_folder_the_report_did_not_write_is_not_overwritten() {
+    let dir = write_fixture(&tmp("foreign-out"), 1, ALL);
+    let ds = Dataset::open(std::slice::from_ref(&dir)).unwrap();
+    let (ctx, svgs) = build(&ds, &options()).unwrap();
+    let templates = Templates::embedded().unwrap();
+    // The results folder itself: its tables are not the report's.
+    let err = write_report(
+        &ctx,
+        &svgs,
+        &templates,
+        &dir,
+        Formats::parse("md").unwrap(),
+        false,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(err.contains("did not write"), "{err}");
+    assert!(err.contains("points.parquet"), "{err}");
+    // A report folder is rewritten in place.
+    let out = dir.join("report");
+    for _ in 0..2 {
+        write_report(
+            &ctx,
+            &svgs,
+            &templates,
+            &out,
+            Formats::parse("md").unwrap(),
+            false,
+        )
+        .unwrap();
+    }
+}

@@ -124,6 +124,11 @@ pub const SPEC_HASH: &str = "f1x7u5e";
 /// The fixture's normalized spec: every swept parameter its own dimension, or, `zipped`,
 /// fwhm_deg and kernel_model swept together as one `[[zip]]` dimension.
 pub fn spec(zipped: bool) -> Spec {
+    spec_of(zipped, ALL)
+}
+
+/// [`spec`] with the stages that write `tables`.
+fn spec_of(zipped: bool, tables: Tables) -> Spec {
     let floats = |xs: &[f64]| xs.iter().map(|x| Value::Float(*x)).collect::<Vec<_>>();
     let names = |xs: &[&str]| xs.iter().map(|x| Value::Str((*x).to_owned())).collect();
     let one = |p: P, values: Vec<Value>| BTreeMap::from([(p.name().to_owned(), values)]);
@@ -155,7 +160,11 @@ pub fn spec(zipped: bool) -> Spec {
         name: "fixture".to_owned(),
         description: String::new(),
         seed: 42,
-        stages: vec!["analytic".to_owned(), "mc".to_owned()],
+        stages: if tables.mc {
+            vec!["analytic".to_owned(), "mc".to_owned()]
+        } else {
+            vec!["analytic".to_owned()]
+        },
         ell: ELLS.to_vec(),
         row_group_points: 256,
         kernels: None,
@@ -447,7 +456,7 @@ pub fn write_fixture_hashed(dir: &Path, shards: usize, tables: Tables, hash: &st
         dir,
         shards,
         tables,
-        (hash, &spec(false).normalized_json()),
+        (hash, &spec_of(false, tables).normalized_json()),
         &grid(),
     )
 }

@@ -1,0 +1,412 @@
+//! Bad input and faults, as a user meets them: every entry point shares the registry's
+//! limits and a cost estimate checked before any allocation, no NaN is ever printed or
+//! written as a result, one writer per results folder, and output errors are not lost.
+//! The property test feeds awkward values to every numeric parameter of `bbi eval`,
+//! `bbi mc` and a sweep spec, with a time and a memory bound.
+
+use std::path::Path;
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use crate::support::{BBI, SMOKE, bbi, command, path_str, scratch, text};
+
+/// Runs `bbi args` under a 4 GB address-space limit, killing it after `limit`; returns
+/// the output and the wall time.
+fn bounded(args: &[&str], limit: Duration) -> (Output, Duration) {
+    let mut shell = vec![
+        "ulimit -v 4000000; exec \"$0\" \"$@\"".to_owned(),
+        BBI.to_owned(),
+    ];
+    shell.extend(args.iter().map(|a| (*a).to_owned()));
+    let start = Instant::now();
+    let mut child = Command::new("sh")
+        .arg("-c")
+        .args(&shell)
+        .env("BBI_GIT_SHA", "e2e-test-sha")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("sh runs");
+    while child.try_wait().expect("wait").is_none() {
+        if start.elapsed() > limit {
+            let _ = child.kill();
+            panic!("bbi {args:?} ran over {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    (child.wait_with_output().expect("output"), start.elapsed())
+}
+
+/// Asserts exit 2 with one stderr line naming `flag`; returns the line.
+fn refused(out: &Output, args: &[&str], flag: &str) -> String {
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+    assert!(
+        err.starts_with(&format!("error: {flag}")),
+        "{args:?}: {err}"
+    );
+    assert!(out.stdout.is_empty(), "{args:?}");
+    err
+}
+
+#[test]
+fn monte_carlo_sizes_are_refused_before_any_allocation() {
+    for (args, flag) in [
+        (
+            &["--n-horns", "4", "--n-maps", "100000000000"][..],
+            "--n-maps",
+        ),
+        (&["--n-horns", "10000", "--n-maps", "1"], "--n-horns"),
+        (&["--n-phases", "1000000000"], "--n-phases"),
+        (&["--n-samples", "10000000000"], "--n-samples"),
+        (&["--n-samples-factor", "1e12"], "--n-samples-factor"),
+        (&["--n-freq", "1000000000"], "--n-freq"),
+        (&["--uv-step", "1e-9"], "--uv-step"),
+        (&["--n-maps", "1000000"], "--n-maps"),
+        (
+            &[
+                "--n-horns",
+                "4",
+                "--n-maps",
+                "4",
+                "--phase-range-turns",
+                "1e308",
+            ],
+            "--phase-range-turns",
+        ),
+    ] {
+        let args = [&["mc"], args].concat();
+        let (out, took) = bounded(&args, Duration::from_secs(20));
+        refused(&out, &args, flag);
+        assert!(took < Duration::from_secs(5), "{args:?} took {took:?}");
+    }
+}
+
+#[test]
+fn a_phase_law_of_huge_factors_is_refused() {
+    let dir = scratch("law");
+    let law = dir.join("law.txt");
+    std::fs::write(&law, "# GHz factor\n80 -1e308\n100 1e308\n").unwrap();
+    let args = [
+        "mc",
+        "--phase-law",
+        path_str(&law),
+        "--n-subbands",
+        "2",
+        "--n-maps",
+        "2",
+    ];
+    let (out, _) = bounded(&args, Duration::from_secs(20));
+    let err = refused(&out, &args, "--phase-law");
+    assert!(err.contains("[-1000, 1000]"), "{err}");
+}
+
+#[test]
+fn non_finite_results_are_refused_never_printed() {
+    for (args, flag) in [
+        (
+            &["eval", "--refined", "--ell", "100", "--bandwidth", "1e-15"][..],
+            "configuration",
+        ),
+        (
+            &["eval", "--refined", "--t-cmb-k", "1e-300"],
+            "configuration",
+        ),
+        (&["eval", "--ell", "1e300"], "configuration"),
+        (&["eval", "--fwhm-deg", "1e308"], "--fwhm-deg"),
+        (&["eval", "--refined", "--nu0-ghz", "1e300"], "--nu0-ghz"),
+        (
+            &["mc", "--n-maps", "2", "--net-uk-sqrt-s", "1e200"],
+            "--net-uk-sqrt-s",
+        ),
+    ] {
+        let out = bbi(args);
+        let err = refused(&out, args, flag);
+        assert!(
+            !err.contains("NaN ") || err.contains("not a finite number"),
+            "{err}"
+        );
+    }
+}
+
+#[test]
+fn a_sweep_point_with_a_non_finite_result_fails_with_its_values() {
+    let dir = scratch("nan-point");
+    let spec = dir.join("nan.toml");
+    std::fs::write(
+        &spec,
+        "name = \"nan\"\nstages = [\"analytic\"]\nell = [100]\n[fixed]\nkernel_model = \
+         \"refined\"\nt_cmb_k = 0.001\n[axes]\nbandwidth = [1e-300, 0.2]\n",
+    )
+    .unwrap();
+    let out_dir = dir.join("out");
+    let out = bbi(&[
+        "sweep",
+        path_str(&spec),
+        "--out",
+        path_str(&out_dir),
+        "--quiet",
+    ]);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(3), "{err}");
+    assert!(err.contains("not a finite number"), "{err}");
+    assert!(err.contains("bandwidth=1e-300"), "{err}");
+}
+
+#[test]
+fn dry_run_reports_time_and_memory_in_units() {
+    let out = bbi(&["sweep", SMOKE, "--dry-run"]);
+    let said = text(&out.stdout);
+    assert!(said.contains("estimated cost: "), "{said}");
+    assert!(said.contains("memory up to "), "{said}");
+    assert!(said.contains(" KiB") || said.contains(" MiB"), "{said}");
+}
+
+#[test]
+fn a_results_folder_has_one_writer() {
+    let dir = scratch("locked");
+    let out_dir = dir.join("out");
+    std::fs::create_dir_all(&out_dir).unwrap();
+    // This test process is alive on this host: its lock is not stale.
+    let host = std::fs::read_to_string("/proc/sys/kernel/hostname").unwrap_or_default();
+    let lock = format!("{} {}\n", std::process::id(), host.trim());
+    std::fs::write(out_dir.join(".lock"), &lock).unwrap();
+    for extra in [&[][..], &["--resume"]] {
+        let args = [
+            &["sweep", SMOKE, "--out", path_str(&out_dir), "--quiet"],
+            extra,
+        ]
+        .concat();
+        let out = bbi(&args);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains("held by another bbi process"), "{err}");
+        assert!(err.contains(&std::process::id().to_string()), "{err}");
+    }
+    let left: Vec<_> = std::fs::read_dir(&out_dir).unwrap().collect();
+    assert_eq!(left.len(), 1, "nothing written beside the lock");
+    assert_eq!(
+        std::fs::read_to_string(out_dir.join(".lock")).unwrap(),
+        lock
+    );
+}
+
+#[test]
+fn part_of_a_sharded_sweep_gives_no_report() {
+    let dir = scratch("partial");
+    for i in 0..3 {
+        let shard = format!("{i}/3");
+        let out = dir.join(i.to_string());
+        let done = bbi(&[
+            "sweep",
+            SMOKE,
+            "--shard",
+            &shard,
+            "--out",
+            path_str(&out),
+            "--quiet",
+        ]);
+        assert_eq!(done.status.code(), Some(0), "{}", text(&done.stderr));
+    }
+    let report = dir.join("report");
+    let (first, second) = (dir.join("0"), dir.join("1"));
+    let args = [
+        "report",
+        path_str(&first),
+        path_str(&second),
+        "--out",
+        path_str(&report),
+    ];
+    let out = bbi(&args);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("of the 32 points of sweep smoke"), "{err}");
+    assert!(!report.exists(), "nothing written");
+}
+
+#[test]
+fn output_errors_are_not_lost_and_a_closed_pipe_is_not_an_error() {
+    let full = std::fs::File::create("/dev/full").unwrap();
+    let out = command().args(["eval"]).stdout(full).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(text(&out.stderr).contains("No space left on device"));
+
+    let mut child = command()
+        .args(["eval", "--ell", "0:100000:1"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Read one line, then close the pipe, as `| head -1` does.
+    let mut first = [0u8; 64];
+    std::io::Read::read_exact(child.stdout.as_mut().unwrap(), &mut first).unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(out.stderr.is_empty(), "{}", text(&out.stderr));
+}
+
+#[test]
+fn logs_get_plain_progress_lines() {
+    let dir = scratch("progress");
+    // The test harness's stderr is a pipe, as in nohup or Slurm job output.
+    let out = bbi(&["sweep", SMOKE, "--out", path_str(&dir.join("out"))]);
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{err}");
+    assert!(err.contains("progress: 32 points to run"), "{err}");
+    assert!(err.contains("progress: 32/32 points (100.0%)"), "{err}");
+}
+
+#[test]
+fn eval_tables_print_large_and_small_numbers_readably() {
+    let out = bbi(&["eval", "--ell", "20000"]);
+    let said = text(&out.stdout);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    let row = said.lines().last().unwrap();
+    // Ω_s = 4.4e-4 sr would print as 0.000438 with fixed decimals.
+    assert!(
+        row.contains("4.377376e-4"),
+        "scientific notation for Ω_s: {row}"
+    );
+}
+
+/// Awkward values for a numeric flag: special floats, zero, negatives, tiny and huge.
+const AWKWARD: [&str; 10] = [
+    "NaN", "inf", "-inf", "0", "-1", "1e308", "1e-308", "1e-15", "3.7", "12",
+];
+
+/// Asserts the property: exit 0 with finite numbers only, or exit 2 with one line.
+fn finite_or_refused(args: &[&str]) {
+    let (out, took) = bounded(args, Duration::from_secs(60));
+    let said = text(&out.stdout);
+    match out.status.code() {
+        // JSON turns NaN and ±∞ into null: no result field may be null (the echoed
+        // configuration may, for options left out).
+        Some(0) => {
+            let value: serde_json::Value = serde_json::from_str(&said).expect("JSON output");
+            let results: Vec<&serde_json::Value> = match &value {
+                serde_json::Value::Array(records) => records
+                    .iter()
+                    .flat_map(|r| r.as_object().unwrap().values())
+                    .collect(),
+                serde_json::Value::Object(fields) => fields
+                    .iter()
+                    .filter(|(k, _)| *k != "config")
+                    .map(|(_, v)| v)
+                    .collect(),
+                other => panic!("{args:?}: unexpected JSON {other}"),
+            };
+            assert!(
+                results.iter().all(|v| !v.is_null()),
+                "{args:?} printed null: {said}"
+            );
+        }
+        Some(2) => assert_eq!(text(&out.stderr).lines().count(), 1, "{args:?}"),
+        other => panic!("{args:?}: exit {other:?}: {}", text(&out.stderr)),
+    }
+    assert!(took < Duration::from_secs(30), "{args:?} took {took:?}");
+}
+
+#[test]
+fn every_numeric_flag_gives_finite_output_or_a_one_line_refusal() {
+    let eval_flags = [
+        "--fwhm-deg",
+        "--nu0-ghz",
+        "--bandwidth",
+        "--t-cmb-k",
+        "--ell",
+    ];
+    for flag in eval_flags {
+        for value in AWKWARD {
+            for refined in [false, true] {
+                let mut args = vec!["eval", flag, value, "--format", "json"];
+                if refined {
+                    args.push("--refined");
+                }
+                finite_or_refused(&args);
+            }
+        }
+    }
+    let mc_flags = [
+        "--horn-spacing-lambda",
+        "--fwhm-deg",
+        "--nu0-ghz",
+        "--bandwidth",
+        "--phase-range-turns",
+        "--n-samples-factor",
+        "--net-uk-sqrt-s",
+        "--uv-step",
+        "--n-phases",
+        "--n-freq",
+        "--n-subbands",
+    ];
+    for flag in mc_flags {
+        for value in AWKWARD {
+            let mut args = vec!["mc", "--n-horns", "4", "--n-maps", "2", "--format", "json"];
+            args.extend([flag, value]);
+            if flag == "--net-uk-sqrt-s" || flag == "--sample-time-s" {
+                args.extend(["--sample-time-s", "1"]);
+            }
+            finite_or_refused(&args);
+        }
+    }
+}
+
+#[test]
+fn every_numeric_spec_parameter_gives_finite_tables_or_a_refusal() {
+    let dir = scratch("spec-values");
+    for param in ["bandwidth", "fwhm_deg", "nu0_ghz", "t_cmb_k"] {
+        for value in [
+            "nan", "inf", "-inf", "0", "-1", "1e308", "1e-308", "1e-15", "3.7",
+        ] {
+            let spec = dir.join(format!("{param}.toml"));
+            std::fs::write(
+                &spec,
+                format!(
+                    "name = \"p\"\nstages = [\"analytic\"]\nell = [50, 150]\n[fixed]\n\
+                     kernel_model = \"refined\"\n{param} = {value}\n"
+                ),
+            )
+            .unwrap();
+            let out_dir = dir.join(format!("out-{param}-{value}"));
+            let args = [
+                "sweep",
+                path_str(&spec),
+                "--out",
+                path_str(&out_dir),
+                "--quiet",
+            ];
+            let (out, took) = bounded(&args, Duration::from_secs(60));
+            let err = text(&out.stderr);
+            match out.status.code() {
+                Some(0) => assert!(tables_are_finite(&out_dir), "{args:?}"),
+                // A value the registry refuses names the parameter; a point whose result
+                // is not finite fails and names its values.
+                Some(2) => assert!(err.contains(param), "{args:?}: {err}"),
+                Some(3) => assert!(err.contains("not a finite number"), "{args:?}: {err}"),
+                other => panic!("{args:?}: exit {other:?}: {err}"),
+            }
+            assert!(took < Duration::from_secs(30), "{args:?} took {took:?}");
+        }
+    }
+}
+
+/// Whether the ell table of a results folder holds only finite numbers (read through
+/// `bbi eval`-independent means: the failure list is empty and every point is ok).
+fn tables_are_finite(out_dir: &Path) -> bool {
+    let reader = parquet::file::reader::SerializedFileReader::new(
+        std::fs::File::open(out_dir.join("ell.parquet")).unwrap(),
+    )
+    .unwrap();
+    parquet::file::reader::FileReader::get_row_iter(&reader, None)
+        .unwrap()
+        .all(|row| {
+            row.unwrap()
+                .get_column_iter()
+                .all(|(_, field)| match field {
+                    parquet::record::Field::Double(x) => x.is_finite(),
+                    _ => true,
+                })
+        })
+}
