@@ -35,13 +35,9 @@ fn main() -> ExitCode {
         // `bbi eval ... | head`: the reader has all it wanted; not an error.
         Err(err) if is_broken_pipe(&err) => ExitCode::SUCCESS,
         Err(err) => {
-            let code = if err.downcast_ref::<bbi::UsageError>().is_some() {
-                2
-            } else {
-                1
-            };
+            let code = if is_bad_input(&err) { 2 } else { 1 };
             // One line: the chain of contexts joined, so scripts can grep it.
-            let _ = writeln!(std::io::stderr(), "error: {err:#}");
+            let _ = writeln!(std::io::stderr(), "error: {}", one_line(&err));
             ExitCode::from(code)
         }
     }
@@ -54,4 +50,30 @@ fn is_broken_pipe(err: &anyhow::Error) -> bool {
             .downcast_ref::<std::io::Error>()
             .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
     })
+}
+
+/// Bad input (exit 2): a usage error, or an I/O error that a wrong path explains.
+fn is_bad_input(err: &anyhow::Error) -> bool {
+    err.downcast_ref::<bbi::UsageError>().is_some()
+        || err.chain().any(|cause| {
+            cause
+                .downcast_ref::<std::io::Error>()
+                .is_some_and(bbi_results::is_user_path_error)
+        })
+}
+
+/// The error chain on one line, each cause once (library errors already show their
+/// source in their own message).
+fn one_line(err: &anyhow::Error) -> String {
+    let mut line = String::new();
+    for cause in err.chain() {
+        let text = cause.to_string();
+        if !line.contains(&text) {
+            if !line.is_empty() {
+                line.push_str(": ");
+            }
+            line.push_str(&text);
+        }
+    }
+    line
 }

@@ -199,7 +199,10 @@ fn failed_values(spec: &Spec, failures: &[(u64, String)], limit: usize) -> Strin
     let mut lines: Vec<String> = failures
         .iter()
         .take(limit)
-        .map(|(id, _)| format!("  point {id}: {}", describe(spec, &grid.point(*id))))
+        .map(|(id, _)| match describe(spec, &grid.point(*id)) {
+            swept if swept.is_empty() => format!("  point {id}: the spec's fixed values"),
+            swept => format!("  point {id}: {swept}"),
+        })
         .collect();
     if failures.len() > limit {
         lines.push(format!(

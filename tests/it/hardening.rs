@@ -410,3 +410,159 @@ fn tables_are_finite(out_dir: &Path) -> bool {
                 })
         })
 }
+
+#[test]
+fn spec_mistakes_name_the_key() {
+    let dir = scratch("spec-keys");
+    let dup = dir.join("dup.toml");
+    std::fs::write(&dup, "name = \"d\"\nname = \"e\"\nell = [100]\n").unwrap();
+    let out = bbi(&["sweep", path_str(&dup), "--dry-run"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("duplicate key `name`"),
+        "{}",
+        text(&out.stderr)
+    );
+
+    let typo = dir.join("typo.toml");
+    std::fs::write(
+        &typo,
+        "name = \"t\"\nstages = [\"analytic\", \"mc\"]\nell = [100]\n[[mc]]\nwhere = { \
+         bandwith = [0.2] }\n",
+    )
+    .unwrap();
+    let out = bbi(&["sweep", path_str(&typo), "--dry-run"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        text(&out.stderr).contains("did you mean bandwidth?"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn a_refused_resume_names_what_changed() {
+    let dir = scratch("changed");
+    let spec = dir.join("s.toml");
+    let original = std::fs::read_to_string(SMOKE).unwrap();
+    std::fs::write(&spec, &original).unwrap();
+    let out_dir = dir.join("out");
+    let args = [
+        "sweep",
+        path_str(&spec),
+        "--out",
+        path_str(&out_dir),
+        "--quiet",
+    ];
+    assert_eq!(bbi(&args).status.code(), Some(0));
+    let edited = original.replace("seconds-long sweep", "a new description");
+    assert_ne!(edited, original);
+    std::fs::write(&spec, edited).unwrap();
+    let out = bbi(&[&args[..], &["--resume"]].concat());
+    let err = text(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("changed: description;"), "{err}");
+}
+
+#[test]
+fn path_mistakes_are_bad_input_said_once() {
+    let dir = scratch("paths");
+    let file = dir.join("a-file");
+    std::fs::write(&file, "").unwrap();
+    let results = dir.join("results");
+    assert_eq!(
+        bbi(&["sweep", SMOKE, "--out", path_str(&results), "--quiet"])
+            .status
+            .code(),
+        Some(0)
+    );
+    let truncated = dir.join("truncated");
+    std::fs::create_dir_all(&truncated).unwrap();
+    for entry in std::fs::read_dir(&results).unwrap() {
+        let path = entry.unwrap().path();
+        if path.is_file() {
+            std::fs::copy(&path, truncated.join(path.file_name().unwrap())).unwrap();
+        }
+    }
+    let points = std::fs::read(results.join("points.parquet")).unwrap();
+    std::fs::write(
+        truncated.join("points.parquet"),
+        &points[..points.len() / 2],
+    )
+    .unwrap();
+    for args in [
+        vec!["report", path_str(&results), "--out", path_str(&file)],
+        vec![
+            "report",
+            path_str(&results),
+            "--templates",
+            "/nonexistent",
+            "--out",
+            path_str(&dir.join("r")),
+        ],
+        vec![
+            "report",
+            path_str(&truncated),
+            "--out",
+            path_str(&dir.join("r2")),
+        ],
+        vec!["sweep", SMOKE, "--out", path_str(&file)],
+    ] {
+        let out = bbi(&args);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        // The OS message once, not repeated by the error chain.
+        let first = err.find("os error").unwrap_or(0);
+        assert!(!err[first + 1..].contains("os error"), "{err}");
+    }
+}
+
+#[test]
+fn a_report_of_failed_points_says_what_happened() {
+    let dir = scratch("all-failed");
+    let spec = dir.join("s.toml");
+    std::fs::write(
+        &spec,
+        "name = \"allfail\"\nstages = [\"analytic\", \"mc\"]\nell = [50]\n[fixed]\n\
+         kernel_model = \"refined\"\nt_cmb_k = 0.001\nbandwidth = 1e-300\nn_horns = 4\n\
+         n_maps = 2\n",
+    )
+    .unwrap();
+    let out_dir = dir.join("out");
+    let run = bbi(&[
+        "sweep",
+        path_str(&spec),
+        "--out",
+        path_str(&out_dir),
+        "--quiet",
+    ]);
+    assert_eq!(run.status.code(), Some(3));
+    assert!(text(&run.stderr).contains("point 0: the spec's fixed values"));
+    let report = dir.join("report");
+    let args = [
+        "report",
+        path_str(&out_dir),
+        "--out",
+        path_str(&report),
+        "--format",
+        "md",
+    ];
+    assert_eq!(bbi(&args).status.code(), Some(0));
+    let md = std::fs::read_to_string(report.join("report.md")).unwrap();
+    assert!(
+        md.contains("evaluated 1 design point, 0 of which completed and 1 failed"),
+        "{md}"
+    );
+    assert!(
+        md.contains("The one point the Monte-Carlo ran on failed"),
+        "{md}"
+    );
+    assert!(!md.contains("did not run the mc stage"), "{md}");
+    let header = md
+        .lines()
+        .find(|l| l.starts_with("| beam FWHM (deg) | bandpass | K_sp"));
+    if let Some(header) = header {
+        assert_eq!(header.matches("K_sp at").count(), 1, "{header}");
+    }
+}

@@ -74,6 +74,29 @@ impl<'a> Builder<'a> {
         Ok(points.filter(col(c::STATUS).cast(DataType::String).eq(lit(c::STATUS_OK))))
     }
 
+    /// Points on which the sweep scheduled the Monte-Carlo (completed or not).
+    pub fn mc_points_run(&self) -> Result<u64> {
+        let run = self
+            .ds
+            .points()?
+            .filter(col(c::MC_RUN))
+            .select([col(c::POINT_ID)]);
+        Ok(self.collect(TableKind::Points, run)?.height() as u64)
+    }
+
+    /// Why a Monte-Carlo section is empty: the stage did not run, or failed everywhere.
+    pub fn no_mc_reason(&self, what: &str) -> Result<String> {
+        Ok(match self.mc_points_run()? {
+            0 => format!(
+                "No Monte-Carlo {what} in this dataset (the sweep did not run the mc stage)."
+            ),
+            n => format!(
+                "No Monte-Carlo {what}: {} (see the summary's failures).",
+                mc_points_failed(n)
+            ),
+        })
+    }
+
     /// Completed points, restricted to the reference value of every swept dimension
     /// except those with a member in `free`.
     pub fn points_slice(&self, free: &[&str]) -> Result<LazyFrame> {
@@ -196,6 +219,16 @@ fn read_ells(ds: &Dataset) -> Result<Vec<f64>> {
             .sort([c::ELL], SortMultipleOptions::default()),
     )?;
     f64_column(&df, c::ELL).map_err(|e| ds.table_error(TableKind::Ell, e))
+}
+
+/// "the one point the Monte-Carlo ran on failed" or "all N points ... failed" (in some
+/// stage: a failed point reports no result).
+pub(crate) fn mc_points_failed(n: u64) -> String {
+    if n == 1 {
+        "the one point the Monte-Carlo ran on failed".to_owned()
+    } else {
+        format!("all {n} points the Monte-Carlo ran on failed")
+    }
 }
 
 /// The numbers of a plot as a table: one row per x, one column per series (and band).

@@ -126,7 +126,9 @@ impl ReportError {
                 | Self::MixedSweeps { .. }
                 | Self::OverlappingParts { .. }
                 | Self::InvalidOption { .. }
-        )
+                | Self::Table { .. }
+                | Self::Spec { .. }
+        ) || matches!(self, Self::Io { source, .. } if bbi_results::is_user_path_error(source))
     }
 }
 

@@ -54,3 +54,18 @@ impl ResultsError {
         }
     }
 }
+
+/// An I/O error that a wrong path explains (missing, not a folder, not allowed, taken):
+/// the user's input, not the machine's failure (exit code 2 rather than 1).
+pub fn is_user_path_error(err: &std::io::Error) -> bool {
+    use std::io::ErrorKind as K;
+    matches!(
+        err.kind(),
+        K::NotFound
+            | K::PermissionDenied
+            | K::AlreadyExists
+            | K::NotADirectory
+            | K::IsADirectory
+            | K::ReadOnlyFilesystem
+    )
+}

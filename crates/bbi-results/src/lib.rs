@@ -16,7 +16,7 @@ pub mod schema;
 mod spec;
 
 pub use choices::{BandShape, Choice, KernelKind, PhaseScheme, ReconstructionChoice, ShifterLaw};
-pub use error::ResultsError;
+pub use error::{ResultsError, is_user_path_error};
 pub use layout::{ResultsDir, Shard, folder_name};
 pub use lock::{FolderLock, LOCK_FILE};
 pub use params::{

@@ -74,13 +74,15 @@ impl McConfig {
     pub(crate) fn validate_cost(&self) -> Result<(), SimError> {
         let cost = self.cost();
         let (parameter, driver) = self.cost_driver(&cost);
-        let limit = if !(cost.bytes <= MAX_RUN_BYTES) {
+        // NaN counts as over the limit: `within` is false for it.
+        let within = |value: f64, limit: f64| value <= limit;
+        let limit = if !within(cost.bytes, MAX_RUN_BYTES) {
             format!(
                 "about {} of memory (limit {})",
                 human_bytes(cost.bytes),
                 human_bytes(MAX_RUN_BYTES)
             )
-        } else if !(cost.core_seconds <= MAX_RUN_CORE_SECONDS) {
+        } else if !within(cost.core_seconds, MAX_RUN_CORE_SECONDS) {
             format!(
                 "about {} of CPU time (limit {})",
                 human_seconds(cost.core_seconds),

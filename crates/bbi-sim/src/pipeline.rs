@@ -67,10 +67,6 @@ impl Pipeline {
     pub fn new(config: &McConfig) -> Result<Self, SimError> {
         config.validate()?;
         let beam = Beam::from_fwhm_deg(config.fwhm_deg, config.beam_frequency_scaling)?;
-        let spectrum = match &config.cl_file {
-            Some(path) => Spectrum::from_camb_file(path)?,
-            None => Spectrum::wmap5_default(),
-        };
         let array = HornArray {
             side: config.side(),
             spacing_lambda: config.horn_spacing_lambda,
@@ -110,11 +106,7 @@ impl Pipeline {
             n_samples,
             &mut stream_rng(config.seed, Stream::Phases, 0),
         );
-        let source = config.cl_file.as_ref().map_or_else(
-            || "the built-in spectrum".to_owned(),
-            |p| p.display().to_string(),
-        );
-        spectrum.check_covers(ell_reach(&classes, &nodes, &beam), &source)?;
+        let spectrum = input_spectrum(config, ell_reach(&classes, &nodes, &beam))?;
         let solver = Solver::new(layout.design_matrix(&seq, phi0, &band_factor))?;
         let mut points: Vec<[f64; 2]> = classes.iter().map(|c| c.u).collect();
         let auto = config.auto_terms.then(|| {
@@ -282,6 +274,20 @@ impl Pipeline {
         result.summary.elapsed_s = start.elapsed().as_secs_f64();
         result
     }
+}
+
+/// The input spectrum (a CAMB file or the built-in one), refused when it stops before
+/// `ell_reach`.
+fn input_spectrum(config: &McConfig, ell_reach: f64) -> Result<Spectrum, SimError> {
+    let (spectrum, source) = match &config.cl_file {
+        Some(path) => (Spectrum::from_camb_file(path)?, path.display().to_string()),
+        None => (
+            Spectrum::wmap5_default(),
+            "the built-in spectrum".to_owned(),
+        ),
+    };
+    spectrum.check_covers(ell_reach, &source)?;
+    Ok(spectrum)
 }
 
 /// The largest ℓ where the kernels carry power: the longest baseline at the highest

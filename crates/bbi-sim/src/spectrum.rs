@@ -22,13 +22,45 @@ pub enum CambLayout {
 }
 
 impl CambLayout {
-    /// Layout implied by a CAMB file name (`scalCls` → [`Self::Scalar`]).
-    pub fn from_file_name(path: &Path) -> Self {
-        let name = path.file_name().map(|n| n.to_string_lossy().to_lowercase());
-        if name.is_some_and(|n| n.contains("scalcls")) {
-            Self::Scalar
-        } else {
-            Self::Lensed
+    /// The layout of CAMB text, from its content rather than its file name: a header
+    /// comment naming the columns (`# L TT EE BB TE`) decides; without one, the column
+    /// count (5: lensed ℓ TT EE BB TE; 4, 6 or 7: scalar ℓ TT EE TE [φφ φT φE]).
+    pub fn detect(text: &str) -> Result<Self, SimError> {
+        let header = text
+            .lines()
+            .filter_map(|l| l.trim().strip_prefix('#'))
+            .find_map(|h| {
+                let names: Vec<String> = h.split_whitespace().map(str::to_uppercase).collect();
+                let at = |n: &str| names.iter().position(|x| x == n);
+                Some((at("TT")?, at("EE")?, at("TE")?, at("BB")))
+            });
+        if let Some((_, _, te, bb)) = header {
+            return Ok(if bb.is_some_and(|bb| bb < te) {
+                Self::Lensed
+            } else {
+                Self::Scalar
+            });
+        }
+        let first = text
+            .lines()
+            .map(|l| l.split('#').next().unwrap_or("").trim())
+            .find(|l| !l.is_empty());
+        match first.map(|l| l.split_whitespace().count()) {
+            Some(5) => Ok(Self::Lensed),
+            Some(4 | 6 | 7) => Ok(Self::Scalar),
+            Some(n) => Err(SimError::Spectrum {
+                source_name: "CAMB text".to_owned(),
+                line: 0,
+                reason: format!(
+                    "{n} columns and no header naming them: expected ℓ TT EE BB TE (lensed) or \
+                     ℓ TT EE TE [φφ φT φE] (scalar), or a `# L TT EE BB TE` header"
+                ),
+            }),
+            None => Err(SimError::Spectrum {
+                source_name: "CAMB text".to_owned(),
+                line: 0,
+                reason: "no data rows".to_owned(),
+            }),
         }
     }
 }
@@ -63,20 +95,22 @@ impl Spectrum {
             .expect("embedded default spectrum parses")
     }
 
-    /// Reads a CAMB `.dat` file; the layout follows from the file name.
+    /// Reads a CAMB `.dat` file; the layout follows from its header or column count.
     pub fn from_camb_file(path: &Path) -> Result<Self, SimError> {
         let text = std::fs::read_to_string(path).map_err(|source| SimError::Io {
             path: path.to_path_buf(),
             source,
         })?;
-        Self::from_camb_text(&text, CambLayout::from_file_name(path)).map_err(|err| match err {
-            SimError::Spectrum { line, reason, .. } => SimError::Spectrum {
-                source_name: path.display().to_string(),
-                line,
-                reason,
-            },
-            other => other,
-        })
+        CambLayout::detect(&text)
+            .and_then(|layout| Self::from_camb_text(&text, layout))
+            .map_err(|err| match err {
+                SimError::Spectrum { line, reason, .. } => SimError::Spectrum {
+                    source_name: path.display().to_string(),
+                    line,
+                    reason,
+                },
+                other => other,
+            })
     }
 
     /// Parses CAMB text: whitespace-separated columns, `#` comments, consecutive integer ℓ.
@@ -245,10 +279,17 @@ mod tests {
         let c = s.cl(2.0);
         assert_eq!(c.bb, 0.0);
         assert!((c.te - 3.0 * 2.0 * PI / 6.0).abs() < 1e-14);
+        assert_eq!(CambLayout::detect(text).unwrap(), CambLayout::Scalar);
+        let lensed = "# L TT EE BB TE\n2 10 1 0.1 2\n";
+        assert_eq!(CambLayout::detect(lensed).unwrap(), CambLayout::Lensed);
         assert_eq!(
-            CambLayout::from_file_name(Path::new("x/test_scalCls.dat")),
-            CambLayout::Scalar
+            CambLayout::detect("2 1 1 1 1\n").unwrap(),
+            CambLayout::Lensed
         );
+        // A header decides over the file name and the column count.
+        let scalar = "#    L    TT    EE    TE    PP\n2 10 1 3 7\n";
+        assert_eq!(CambLayout::detect(scalar).unwrap(), CambLayout::Scalar);
+        assert!(CambLayout::detect("2 1 1\n").is_err());
     }
 
     #[test]

@@ -333,9 +333,10 @@ fn prepare(spec: &Spec, opts: &RunOptions<'_>) -> Result<Manifest, SweepError> {
         }
         if old.spec_hash != new.spec_hash {
             return Err(SweepError::Conflict(format!(
-                "refusing to resume {}: the spec changed since it was started (normalized spec \
-                 hash {} then, {} now); run it into a new --out folder",
+                "refusing to resume {}: the spec changed since it was started ({}; normalized \
+                 spec hash {} then, {} now); undo the change or run into a new --out folder",
                 out.display(),
+                changed_keys(&old.spec, &new.spec),
                 &old.spec_hash[..12.min(old.spec_hash.len())],
                 &new.spec_hash[..12]
             )));
@@ -354,6 +355,33 @@ fn prepare(spec: &Spec, opts: &RunOptions<'_>) -> Result<Manifest, SweepError> {
     fs::create_dir_all(out).map_err(|e| SweepError::io(out, e))?;
     new.write(out)?;
     Ok(new)
+}
+
+/// The keys whose values differ between two normalized specs, one level into the
+/// parameter maps (`fixed.nu0_ghz`, `dims`): "changed: description".
+fn changed_keys(old: &serde_json::Value, new: &serde_json::Value) -> String {
+    let (Some(old), Some(new)) = (old.as_object(), new.as_object()) else {
+        return "changed: the whole spec".to_owned();
+    };
+    let mut keys: Vec<String> = Vec::new();
+    for (key, value) in new {
+        let before = old.get(key);
+        if before == Some(value) {
+            continue;
+        }
+        match (before.and_then(|v| v.as_object()), value.as_object()) {
+            (Some(a), Some(b)) => keys.extend(
+                a.keys()
+                    .chain(b.keys())
+                    .filter(|k| a.get(*k) != b.get(*k))
+                    .map(|k| format!("{key}.{k}"))
+                    .collect::<std::collections::BTreeSet<_>>(),
+            ),
+            _ => keys.push(key.clone()),
+        }
+    }
+    keys.extend(old.keys().filter(|k| !new.contains_key(*k)).cloned());
+    format!("changed: {}", keys.join(", "))
 }
 
 /// Runs a validated spec into `opts.out_dir` on the current rayon pool.

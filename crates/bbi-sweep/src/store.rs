@@ -384,9 +384,12 @@ fn write_parquet(
     let fmt = |e: parquet::errors::ParquetError| SweepError::format(&tmp, e);
     let file = File::create(&tmp).map_err(|e| SweepError::io(&tmp, e))?;
     let schema = table.schema();
-    let with_meta = Arc::new(schema.as_ref().clone().with_metadata(
-        schema_meta.into_iter().collect::<arrow_schema::Metadata>(),
-    ));
+    let with_meta = Arc::new(
+        schema
+            .as_ref()
+            .clone()
+            .with_metadata(schema_meta.into_iter().collect::<arrow_schema::Metadata>()),
+    );
     let (mut writer, factory) = ArrowWriter::try_new(
         BufWriter::with_capacity(1 << 20, file),
         with_meta,

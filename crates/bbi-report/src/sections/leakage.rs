@@ -37,9 +37,7 @@ const FREE: [&str; 3] = [c::PHASE_LAW, c::RECONSTRUCTION, c::N_SUBBANDS];
 pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
     let rows = leak_rows(b)?;
     if rows.is_empty() {
-        s.absent = Some(
-            "No Monte-Carlo leakage in this dataset (the sweep did not run the mc stage).".into(),
-        );
+        s.absent = Some(b.no_mc_reason("leakage")?);
         return Ok(());
     }
     let threshold = b.opts.leakage_threshold;

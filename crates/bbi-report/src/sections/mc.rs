@@ -10,16 +10,72 @@ use crate::dataset::{TableKind, num};
 use crate::error::Result;
 use crate::format::sig;
 use crate::group::group_indices;
-use crate::plot::{Axis, Band, Plot, Series, Stroke, palette};
+use crate::plot::{Axis, Band, HLine, Plot, Series, Stroke, palette};
 
 /// A bin this many expected σ off is a bias, not sample variance (p ≈ 6e-5 per bin).
 const OUTLIER_SIGMA: f64 = 4.0;
 
+/// Most runs drawn one by one (two figures each); beyond, an overview figure and the
+/// most biased runs, so that a report of a large Monte-Carlo grid stays readable and small.
+const MAX_RUNS_DRAWN: usize = 8;
+
+/// The runs drawn one by one: all of them, or the [`MAX_RUNS_DRAWN`] most biased (in
+/// their table order).
+fn shown_runs(runs: &[Run]) -> Vec<&Run> {
+    if runs.len() <= MAX_RUNS_DRAWN {
+        return runs.iter().collect();
+    }
+    let mut order: Vec<usize> = (0..runs.len()).collect();
+    order.sort_by(|&a, &b| worst(&runs[b]).total_cmp(&worst(&runs[a])));
+    order.truncate(MAX_RUNS_DRAWN);
+    order.sort_unstable();
+    order.into_iter().map(|i| &runs[i]).collect()
+}
+
+/// A run's largest |relative error|/σ over its spectra and bins.
+fn worst(run: &Run) -> f64 {
+    run.spectra
+        .iter()
+        .map(|sp| max_ratio(&sp.ratios()))
+        .fold(0.0, f64::max)
+}
+
+/// Largest |relative error|/σ per run (x: the run's position in the table), one series
+/// per spectrum, with the bias threshold.
+fn overview_plot(runs: &[Run]) -> Plot {
+    let mut plot = Plot::new(
+        "Monte-Carlo runs: largest relative error / expected σ",
+        Axis::linear("run (table order)"),
+        Axis::log("max |Ĉ_ℓ/C_ℓ − 1| / σ"),
+    );
+    let names: Vec<&str> = runs
+        .first()
+        .map(|r| r.spectra.iter().map(|sp| sp.name.as_str()).collect())
+        .unwrap_or_default();
+    for (k, name) in names.iter().enumerate() {
+        let points: Vec<(f64, f64)> = runs
+            .iter()
+            .enumerate()
+            .filter_map(|(i, run)| {
+                let sp = run.spectra.iter().find(|sp| sp.name == *name)?;
+                Some(((i + 1) as f64, max_ratio(&sp.ratios()).max(1e-3)))
+            })
+            .collect();
+        plot.series
+            .push(Series::line(*name, palette(k), Stroke::None, points).with_markers(4));
+    }
+    plot.hlines.push(HLine {
+        label: format!("{OUTLIER_SIGMA}σ"),
+        y: OUTLIER_SIGMA,
+        color: palette(3),
+        shade_below: false,
+    });
+    plot
+}
+
 pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
     let Some(rows) = rows(b)? else {
-        s.absent = Some(
-            "No Monte-Carlo spectra in this dataset (the sweep did not run the mc stage).".into(),
-        );
+        s.absent = Some(b.no_mc_reason("spectra")?);
         return Ok(());
     };
     let runs = runs(&rows);
@@ -27,7 +83,22 @@ pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
         s.absent = Some("No completed point has Monte-Carlo spectra.".into());
         return Ok(());
     }
-    for run in &runs {
+    let shown = shown_runs(&runs);
+    if shown.len() < runs.len() {
+        b.add_figure(
+            s,
+            "mc-overview",
+            &overview_plot(&runs),
+            format!(
+                "Every run's largest relative error in units of its expected 1σ scatter; above \
+                 the line ({OUTLIER_SIGMA}σ) a spectrum is biased. The {} most biased runs are \
+                 drawn below; the table lists all {}.",
+                shown.len(),
+                runs.len()
+            ),
+        )?;
+    }
+    for run in shown {
         let config_note = if run.config.is_empty() {
             String::new()
         } else {
@@ -476,6 +547,39 @@ fn clip_to_bands(plot: &mut Plot, sigma: &[(f64, f64)]) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A run whose EE bins are `bias` expected σ off.
+    fn run(point: usize, bias: f64) -> Run {
+        Run {
+            point: point.to_string(),
+            reconstruction: "extended".into(),
+            config: String::new(),
+            leakage: 1e-6,
+            spectra: vec![Spectrum {
+                name: "EE".into(),
+                ell: vec![100.0, 200.0],
+                cl_in: vec![1.0, 1.0],
+                cl_rec: vec![1.0 + 0.1 * bias, 1.0],
+                rel: vec![0.1 * bias, 0.0],
+                expected: vec![0.1, 0.1],
+            }],
+        }
+    }
+
+    #[test]
+    fn many_runs_draw_an_overview_and_the_most_biased() {
+        let few: Vec<Run> = (0..MAX_RUNS_DRAWN).map(|i| run(i, 1.0)).collect();
+        assert_eq!(shown_runs(&few).len(), MAX_RUNS_DRAWN);
+        // Bias grows with the point id except the first two, the least biased.
+        let many: Vec<Run> = (0..12)
+            .map(|i| run(i, if i < 4 { 0.5 } else { i as f64 }))
+            .collect();
+        let shown: Vec<&str> = shown_runs(&many).iter().map(|r| r.point.as_str()).collect();
+        assert_eq!(shown, ["4", "5", "6", "7", "8", "9", "10", "11"]);
+        let overview = overview_plot(&many);
+        assert_eq!(overview.series[0].points.len(), 12);
+        assert!((overview.series[0].points[11].1 - 11.0).abs() < 1e-9);
+    }
 
     #[test]
     fn bias_is_blamed_on_intensity_only_where_leakage_is_large() {

@@ -5,7 +5,7 @@ use polars::prelude::*;
 use super::ell::at_ell;
 use super::leakage::{self, LeakRow};
 use super::optimum::{self, Optimum};
-use crate::builder::Builder;
+use crate::builder::{Builder, mc_points_failed};
 use crate::columns as c;
 use crate::context::{Fact, Section, Table};
 use crate::dataset::TableKind;
@@ -36,11 +36,11 @@ pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
     }
     let leaks = leakage::leak_rows(b)?;
     let threshold = b.opts.leakage_threshold;
-    reading.extend(requirement_text(&leaks, threshold));
+    reading.extend(requirement_text(&leaks, threshold, b.mc_points_run()?));
     if !leaks.is_empty() {
         s.tables.push(leakage::requirement_table(&leaks, threshold));
     }
-    if counts.failed > 0.0 {
+    if counts.failed > 0 {
         s.tables.push(failures_table(failures(b)?));
     }
     s.reading = reading.join(" ");
@@ -49,9 +49,9 @@ pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
 
 /// Points by status.
 struct Counts {
-    total: f64,
-    ok: f64,
-    failed: f64,
+    total: u64,
+    ok: u64,
+    failed: u64,
 }
 
 fn counts(b: &Builder) -> Result<Counts> {
@@ -71,6 +71,8 @@ fn counts(b: &Builder) -> Result<Counts> {
         .filter(|(s, _)| *s == c::STATUS_OK)
         .map(|(_, n)| n)
         .sum();
+    // Counts are integers (a float sum of no rows is −0).
+    let (total, ok) = (total as u64, ok as u64);
     Ok(Counts {
         total,
         ok,
@@ -215,10 +217,11 @@ fn fixed_table(grid: &Grid) -> Table {
 
 fn counts_text(counts: &Counts) -> String {
     format!(
-        "This sweep evaluated {} design points, {} of which completed{}.",
+        "This sweep evaluated {} design point{}, {} of which completed{}.",
         counts.total,
+        if counts.total == 1 { "" } else { "s" },
         counts.ok,
-        if counts.failed > 0.0 {
+        if counts.failed > 0 {
             format!(" and {} failed (listed below)", counts.failed)
         } else {
             String::new()
@@ -278,21 +281,25 @@ fn reference_bandwidth(grid: &Grid) -> String {
 }
 
 fn ksp_table(bw: &str, at100: &(f64, Vec<KspRow>), at150: &(f64, Vec<KspRow>)) -> Table {
-    let mut t = Table::new(
-        format!("Smearing penalty K_sp of the {bw} band"),
-        &[
-            "beam FWHM (deg)",
-            "bandpass",
-            &format!("K_sp at ℓ = {}", sig(at100.0, 4)),
-            &format!("K_sp at ℓ = {}", sig(at150.0, 4)),
-        ],
-    );
+    // Both reference ℓ snap to the same grid ℓ on a coarse ℓ grid: one column then.
+    let same = at100.0 == at150.0;
+    let first = format!("K_sp at ℓ = {}", sig(at100.0, 4));
+    let second = format!("K_sp at ℓ = {}", sig(at150.0, 4));
+    let mut columns = vec!["beam FWHM (deg)", "bandpass", first.as_str()];
+    if !same {
+        columns.push(second.as_str());
+    }
+    let mut t = Table::new(format!("Smearing penalty K_sp of the {bw} band"), &columns);
     t.rows = at100
         .1
         .iter()
         .zip(&at150.1)
         .map(|((fwhm, bp, k100), (_, _, k150))| {
-            vec![sig(*fwhm, 4), bp.clone(), sig(*k100, 4), sig(*k150, 4)]
+            let mut row = vec![sig(*fwhm, 4), bp.clone(), sig(*k100, 4)];
+            if !same {
+                row.push(sig(*k150, 4));
+            }
+            row
         })
         .collect();
     t
@@ -316,6 +323,14 @@ fn ksp_text(
         })
         .unwrap_or(0);
     let ((fwhm, bp, k100), (_, _, k150)) = (at100.1.get(pick)?, at150.1.get(pick)?);
+    if at100.0 == at150.0 {
+        return Some(format!(
+            "On the {}° beam, a {bw} {bp} band multiplies the noise by K_sp = {} at ℓ = {}.",
+            sig(*fwhm, 3),
+            sig(*k100, 3),
+            sig(at100.0, 4)
+        ));
+    }
     Some(format!(
         "On the {}° beam, a {bw} {bp} band multiplies the noise by K_sp = {} at ℓ = {} \
          and {} at ℓ = {}.",
@@ -329,9 +344,18 @@ fn ksp_text(
 
 /// One sentence per phase law (and design matrix): the sub-bands that bring leakage
 /// below the threshold.
-fn requirement_text(leaks: &[LeakRow], threshold: f64) -> Vec<String> {
+fn requirement_text(leaks: &[LeakRow], threshold: f64, mc_run: u64) -> Vec<String> {
     if leaks.is_empty() {
-        return vec!["No Monte-Carlo was run, so leakage requirements are not available.".into()];
+        let why = if mc_run == 0 {
+            "No Monte-Carlo was run".to_owned()
+        } else {
+            let failed = mc_points_failed(mc_run);
+            let mut first = failed.chars();
+            first
+                .next()
+                .map_or_else(String::new, |c| c.to_uppercase().chain(first).collect())
+        };
+        return vec![format!("{why}, so leakage requirements are not available.")];
     }
     leakage::requirement(leaks, threshold)
         .into_iter()

@@ -259,7 +259,7 @@ fn param_column(name: &str, values: &[Value]) -> Column {
 }
 
 /// The points table: every column of the contract, in its order.
-fn points_df(pts: &[Pt]) -> DataFrame {
+fn points_df(pts: &[Pt], mc: bool) -> DataFrame {
     let mut columns: Vec<Column> = Vec::new();
     for c in Table::Points.columns() {
         let name = PlSmallStr::from(c.name);
@@ -289,7 +289,10 @@ fn points_df(pts: &[Pt]) -> DataFrame {
             match c.name {
                 col::POINT_ID => Column::new(name, pts.iter().map(|p| p.id).collect::<Vec<_>>()),
                 col::SEED => Column::new(name, pts.iter().map(|p| 1000 + p.id).collect::<Vec<_>>()),
-                col::MC_RUN => Column::new(name, pts.iter().map(Pt::has_mc).collect::<Vec<_>>()),
+                col::MC_RUN => Column::new(
+                    name,
+                    pts.iter().map(|p| mc && p.has_mc()).collect::<Vec<_>>(),
+                ),
                 col::STATUS => Column::new(
                     name,
                     pts.iter()
@@ -495,7 +498,7 @@ fn write_points(
         } else {
             dir.join("shards").join(shard.to_string())
         };
-        write(&part, "points.parquet", points_df(&mine), meta);
+        write(&part, "points.parquet", points_df(&mine, tables.mc), meta);
         write(&part, "ell.parquet", ell_df(&mine), meta);
         if tables.kernels {
             write(&part, "kernels.parquet", kernels_df(&mine), meta);

@@ -135,7 +135,15 @@ impl<'a> Parser<'a> {
             Ok(t) => Some((t.span(), t.into_inner())),
             Err(e) => {
                 let span = e.span().unwrap_or(0..0);
-                let msg = format!("invalid TOML: {}", e.message().trim());
+                // toml names no key in "duplicate key": the text at the span does.
+                let key = self
+                    .src
+                    .get(span.clone())
+                    .map_or("", |t| t.split('=').next().unwrap_or("").trim());
+                let mut msg = format!("invalid TOML: {}", e.message().trim());
+                if !key.is_empty() && msg.ends_with("key") {
+                    msg = format!("{msg} `{key}`");
+                }
                 self.err(span, "", msg);
                 None
             }

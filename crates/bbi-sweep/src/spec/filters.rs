@@ -11,15 +11,7 @@ impl Parser<'_> {
         for (k, v) in self.table_entries(v, prefix) {
             let key = format!("{prefix}.{}", k.get_ref());
             let Some(i) = param_index(k.get_ref()) else {
-                self.err_kv(
-                    k.span(),
-                    v.span(),
-                    &key,
-                    format!(
-                        "unknown parameter; parameters: {}",
-                        bbi_results::param_names().join(", ")
-                    ),
-                );
+                self.unknown_parameter(&k, v, &key);
                 continue;
             };
             let def = &PARAMS[i];

@@ -82,18 +82,7 @@ impl Parser<'_> {
     ) -> Option<&'static ParamDef> {
         let name = k.get_ref();
         let Some(i) = param_index(name) else {
-            let hint = closest(name)
-                .map(|c| format!(" (did you mean {c}?)"))
-                .unwrap_or_default();
-            self.err_kv(
-                k.span(),
-                v.span(),
-                key,
-                format!(
-                    "unknown parameter{hint}; parameters: {}",
-                    bbi_results::param_names().join(", ")
-                ),
-            );
+            self.unknown_parameter(k, v, key);
             return None;
         };
         if let Some(first) = owner.get(&i) {
@@ -347,6 +336,24 @@ impl Parser<'_> {
                 dims.push(dim);
             }
         }
+    }
+}
+
+impl Parser<'_> {
+    /// Reports an unknown parameter name, with the nearest registered one as a hint.
+    pub(super) fn unknown_parameter(&mut self, k: &Spanned<String>, v: &Val<'_>, key: &str) {
+        let hint = closest(k.get_ref())
+            .map(|c| format!(" (did you mean {c}?)"))
+            .unwrap_or_default();
+        self.err_kv(
+            k.span(),
+            v.span(),
+            key,
+            format!(
+                "unknown parameter{hint}; parameters: {}",
+                bbi_results::param_names().join(", ")
+            ),
+        );
     }
 }
 
