@@ -46,7 +46,7 @@ def compare(old_dir: Path, new_dir: Path) -> list[str]:
 
 def main() -> int:
     if len(sys.argv) != 3:
-        print(__doc__.strip().splitlines()[2], file=sys.stderr)
+        print("usage: python3 tests/compare_results.py OLD_DIR NEW_DIR", file=sys.stderr)
         return 2
     problems = compare(Path(sys.argv[1]), Path(sys.argv[2]))
     for line in problems:

@@ -261,11 +261,10 @@ fn instrument(args: &Args) -> anyhow::Result<Instrument> {
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let instrument = instrument(args)?;
     let ells = parse_ells(&args.ell)?;
-    if let Some(&bad) = args.n_subbands.iter().find(|&&n| n == 0) {
-        return Err(usage(
-            "--n-subbands",
-            format!("invalid n_subbands = {bad}: must be ≥ 1"),
-        ));
+    for &n in &args.n_subbands {
+        ParamSet::defaults()
+            .set(P::NSubbands, Param::Int(i64::from(n)))
+            .map_err(|e| usage("--n-subbands", e))?;
     }
     let model = if args.refined {
         KernelModel::Refined

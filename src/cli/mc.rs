@@ -164,7 +164,7 @@ pub struct Args {
     #[arg(long, value_name = "STEP", allow_hyphen_values = true,
           default_value_t = McConfig::default().uv_step)]
     uv_step: f64,
-    /// Output format: table (human) or json (one object).
+    /// Output format: table (human), json (one object) or csv (a header and a value line).
     #[arg(long, value_enum, default_value = "table")]
     format: Format,
     /// Also print the binned spectra rows.

@@ -10,7 +10,7 @@ use bbi_report::{
     write_report,
 };
 
-use bbi_results::ResultsDir;
+use bbi_results::{ResultsDir, shell_join};
 
 use super::UsageError;
 
@@ -68,21 +68,20 @@ fn classify(err: ReportError) -> anyhow::Error {
     }
 }
 
-/// The command line as typed, arguments with spaces quoted.
-fn command_line() -> String {
-    std::env::args()
-        .map(|a| {
-            if a.is_empty() || a.contains(char::is_whitespace) {
-                format!("'{a}'")
-            } else {
-                a
-            }
-        })
-        .collect::<Vec<_>>()
-        .join(" ")
+/// [`classify`], naming the step that failed.
+fn in_step(err: ReportError, step: &str) -> anyhow::Error {
+    if err.is_bad_input() {
+        UsageError(format!("{step}: {err}")).into()
+    } else {
+        anyhow::Error::new(err).context(step.to_owned())
+    }
 }
 
-/// A sweep name as a single, portable folder name.
+/// The command line as typed, quoted so that a POSIX shell runs it again.
+fn command_line() -> String {
+    shell_join(std::env::args())
+}
+
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     let formats = Formats::parse(&args.format).map_err(classify)?;
     let mut opts = ReportOptions::new(Invocation {
@@ -99,13 +98,13 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     }
     .map_err(classify)?;
     let dataset = Dataset::open(&args.results).map_err(classify)?;
-    let (ctx, svgs) = build(&dataset, &opts).context("building the report")?;
+    let (ctx, svgs) = build(&dataset, &opts).map_err(|e| in_step(e, "building the report"))?;
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| ResultsDir::default_report_dir(&ctx.sweep_name));
     write_report(&ctx, &svgs, &templates, &out, formats, args.dump_context)
-        .context("writing the report")?;
+        .map_err(|e| in_step(e, "writing the report"))?;
     let main = if formats.html {
         "index.html"
     } else {

@@ -43,7 +43,7 @@ const ISSUE_ARGS: [&str; 12] = [
 ];
 
 #[test]
-fn json_has_one_record_per_ell_and_subband_count_with_the_issue_fields() {
+fn json_has_one_record_per_ell_and_subband_count_with_every_ell_column() {
     let records = json_records(&ISSUE_ARGS);
     assert_eq!(records.len(), 12);
     for (i, record) in records.iter().enumerate() {

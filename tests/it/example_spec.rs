@@ -7,7 +7,7 @@ use crate::support::{run_ok, text};
 const EXAMPLE: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/example-spec.toml");
 
 #[test]
-fn issue_example_spec_validates_every_point() {
+fn example_spec_validates_every_point() {
     // The dry run validates every point (physics and Monte-Carlo configuration) before
     // printing; 3 bandwidths × 3 FWHM × 3 sub-band counts × 2 laws × 2 bands × 2 zipped.
     let out = run_ok(&["sweep", EXAMPLE, "--dry-run"]);

@@ -22,7 +22,7 @@ fn json(args: &[&str]) -> Value {
 }
 
 #[test]
-fn issue_example_prints_the_summary_keys() {
+fn documented_example_prints_the_summary_keys() {
     let v = json(&[
         "--n-horns",
         "16",

@@ -490,6 +490,21 @@ pub fn kernel_profiles(
             }));
         }
     }
+    // No NaN or ±∞ is ever a result (a profile's value or position).
+    if let Some(r) = rows
+        .iter()
+        .find(|r| !(r.value.is_finite() && r.w_over_u0.is_finite()))
+    {
+        return Err(PhysicsError::NonFinite {
+            quantity: "kernel profile value",
+            value: if r.value.is_finite() {
+                r.w_over_u0
+            } else {
+                r.value
+            },
+            ell: r.ell0,
+        });
+    }
     Ok(rows)
 }
 

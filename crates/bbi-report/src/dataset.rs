@@ -43,6 +43,17 @@ impl Dataset {
             }
             let found = find_parts(root)?;
             if found.is_empty() {
+                if ResultsDir::new(root).is_unfinished() {
+                    return Err(ReportError::Incomplete {
+                        what: format!(
+                            "{}: an unfinished run (its completed points are in .parts/, no \
+                             table is written yet); finish it with `bbi sweep SPEC --out {} \
+                             --resume`",
+                            root.display(),
+                            root.display()
+                        ),
+                    });
+                }
                 return Err(ReportError::NoResults { path: root.clone() });
             }
             parts.extend(found);
@@ -101,7 +112,7 @@ impl Dataset {
         let incomplete = |what: String| Err(ReportError::Incomplete { what });
         for part in &self.parts {
             let dir = ResultsDir::new(part);
-            if dir.parts().exists() {
+            if dir.is_unfinished() {
                 return incomplete(format!(
                     "{}: an unfinished or interrupted run (its .parts/ folder is still there); \
                      finish it with `bbi sweep SPEC --out {} --resume`",

@@ -6,7 +6,12 @@ use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
 use crate::error::ResultsError;
-use crate::lock::FolderLock;
+use crate::lock::{FolderLock, LOCK_FILE};
+
+/// Sub-folder of the shard folders of a Slurm run.
+const SHARDS: &str = "shards";
+/// Sub-folder of the job scripts and logs of a Slurm run.
+const SLURM: &str = "slurm";
 use crate::records::MANIFEST;
 use crate::schema::Table;
 
@@ -52,14 +57,27 @@ impl ResultsDir {
         crate::lock::lock(&self.root)
     }
 
-    /// Whether every final table is present: the sweep (or shard) completed.
+    /// Whether the run finished: every final table is present and no part of an
+    /// unfinished run (or of an interrupted compaction) is left.
     pub fn is_complete(&self) -> bool {
-        Table::ALL.iter().all(|t| self.table(*t).exists())
+        Table::ALL.iter().all(|t| self.table(*t).is_file()) && !self.parts().exists()
+    }
+
+    /// Whether a run started here and did not finish (completed batches in `.parts/`).
+    pub fn is_unfinished(&self) -> bool {
+        self.parts().exists()
     }
 
     /// The shard folders of a Slurm run: `shards/<i>`, merged into the folder itself.
     pub fn shards(&self) -> PathBuf {
-        self.root.join("shards")
+        self.root.join(SHARDS)
+    }
+
+    /// Whether a folder entry is part of the layout before any table is written (the
+    /// lock, and the shard and job folders of a Slurm run): an empty results folder may
+    /// hold these.
+    pub fn is_layout_entry(name: &str) -> bool {
+        [LOCK_FILE, SHARDS, SLURM].contains(&name)
     }
 
     /// The folder of shard `index`.
@@ -69,7 +87,7 @@ impl ResultsDir {
 
     /// Job scripts and submission records of a Slurm run.
     pub fn slurm(&self) -> PathBuf {
-        self.root.join("slurm")
+        self.root.join(SLURM)
     }
 
     /// Where `bbi report` writes a sweep's report by default: `reports/<sweep name>`

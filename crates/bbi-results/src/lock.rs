@@ -3,7 +3,7 @@
 //! this host is stale and taken over; one held from another host is respected, since
 //! its process cannot be checked from here.
 
-use std::fs::{self, OpenOptions};
+use std::fs;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -13,16 +13,20 @@ use crate::records::host_name;
 /// File name of the lock inside a results folder.
 pub const LOCK_FILE: &str = ".lock";
 
-/// A held lock; released (the file removed) when dropped.
+/// A held lock; released (the file removed, if it is still ours) when dropped.
 #[derive(Debug)]
 pub struct FolderLock {
     path: PathBuf,
+    /// The lock file's content: our pid and host.
+    me: String,
 }
 
 impl Drop for FolderLock {
     fn drop(&mut self) {
-        // Nothing useful can be done if the folder vanished meanwhile.
-        let _ = fs::remove_file(&self.path);
+        // Remove only our own lock; nothing useful can be done if the folder vanished.
+        if fs::read_to_string(&self.path).is_ok_and(|text| text == self.me) {
+            let _ = fs::remove_file(&self.path);
+        }
     }
 }
 
@@ -38,45 +42,59 @@ fn is_stale(pid: Option<u32>, host: &str) -> bool {
     let here = host_name().unwrap_or_default();
     match pid {
         Some(pid) if host == here => !Path::new("/proc").join(pid.to_string()).exists(),
-        Some(_) => false,
+        // Unreadable content: the file is always written whole (linked into place), so a
+        // lock without a pid was not written by bbi and protects nothing.
         None => true,
+        Some(_) => false,
     }
 }
 
-/// Takes the lock of `folder` (created when missing).
+/// Takes the lock of `folder` (created when missing). The lock file appears with its
+/// content at once (written under a temporary name, then hard-linked into place, which
+/// fails when the lock exists), so no reader ever sees it half-written.
 pub(crate) fn lock(folder: &Path) -> Result<FolderLock, ResultsError> {
     fs::create_dir_all(folder).map_err(|e| ResultsError::io(folder, e))?;
     let path = folder.join(LOCK_FILE);
-    for _ in 0..2 {
-        match OpenOptions::new().write(true).create_new(true).open(&path) {
-            Ok(mut file) => {
-                let me = format!(
-                    "{} {}\n",
-                    std::process::id(),
-                    host_name().unwrap_or_default()
-                );
-                file.write_all(me.as_bytes())
-                    .map_err(|e| ResultsError::io(&path, e))?;
-                return Ok(FolderLock { path });
+    let me = format!(
+        "{} {}\n",
+        std::process::id(),
+        host_name().unwrap_or_default()
+    );
+    let tmp = folder.join(format!(".lock.{}.tmp", std::process::id()));
+    fs::File::create(&tmp)
+        .and_then(|mut f| f.write_all(me.as_bytes()))
+        .map_err(|e| ResultsError::io(&tmp, e))?;
+    let taken = take(&tmp, &path, &me);
+    let _ = fs::remove_file(&tmp);
+    taken?;
+    Ok(FolderLock { path, me })
+}
+
+/// Links `tmp` into place as the lock `path`, taking over a stale lock.
+fn take(tmp: &Path, path: &Path, me: &str) -> Result<(), ResultsError> {
+    let locked = |text: String| ResultsError::Locked {
+        path: path.to_path_buf(),
+        holder: text.trim().to_owned(),
+    };
+    match fs::hard_link(tmp, path) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+            let text = fs::read_to_string(path).unwrap_or_default();
+            let (pid, host) = holder(&text);
+            if !is_stale(pid, &host) {
+                return Err(locked(text));
             }
-            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
-                let text = fs::read_to_string(&path).unwrap_or_default();
-                let (pid, host) = holder(&text);
-                if !is_stale(pid, &host) {
-                    return Err(ResultsError::Locked {
-                        path,
-                        holder: text.trim().to_owned(),
-                    });
-                }
-                fs::remove_file(&path).map_err(|e| ResultsError::io(&path, e))?;
+            // Replace the stale lock atomically; a concurrent taker may have replaced it
+            // too, so only the one whose content is there afterwards holds it.
+            fs::rename(tmp, path).map_err(|e| ResultsError::io(path, e))?;
+            match fs::read_to_string(path) {
+                Ok(text) if text == me => Ok(()),
+                Ok(text) => Err(locked(text)),
+                Err(e) => Err(ResultsError::io(path, e)),
             }
-            Err(e) => return Err(ResultsError::io(&path, e)),
         }
+        Err(e) => Err(ResultsError::io(path, e)),
     }
-    Err(ResultsError::Locked {
-        path,
-        holder: "another process (taken while a stale lock was removed)".to_owned(),
-    })
 }
 
 #[cfg(test)]

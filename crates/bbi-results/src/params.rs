@@ -484,7 +484,7 @@ pub static PARAMS: &[ParamDef] = &[
         name: "uv_step",
         kind: Kind::Float,
         default: DefaultValue::F(0.25),
-        allowed: float(0.0, 1.0, true, false),
+        allowed: float(0.0, 0.5, true, false),
         unit: "1/√Ω",
         stage: Stage::Mc,
         doc: "step of the MC sky's uv grid in units of 1/√Ω",

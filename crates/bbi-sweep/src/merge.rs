@@ -57,7 +57,7 @@ struct Input {
 }
 
 fn read_input(dir: &Path) -> Result<Input, SweepError> {
-    if ResultsDir::new(dir).parts().exists() {
+    if ResultsDir::new(dir).is_unfinished() {
         return Err(SweepError::Merge(format!(
             "{} is an unfinished sweep (it has a .parts folder): finish it with \
              `bbi sweep SPEC --resume --out {}` first",
@@ -283,16 +283,16 @@ fn provenance(input: &Input) -> Provenance {
 
 /// `out` may hold an earlier merge of the same sweep, never another sweep.
 fn check_out_free(out: &Path, hash: &str) -> Result<(), SweepError> {
-    if let Some(old) = Manifest::read(out)?
-        && old.spec_hash != hash
-    {
-        return Err(SweepError::Conflict(format!(
+    match Manifest::read(out)? {
+        Some(old) if old.spec_hash != hash => Err(SweepError::Conflict(format!(
             "{} already holds another sweep (spec {}); choose another --out",
             out.display(),
             short_hash(&old.spec_hash)
-        )));
+        ))),
+        Some(_) => Ok(()),
+        // Not a results folder: only an empty (or new) one may receive the merge.
+        None => crate::runner::refuse_foreign_files(out),
     }
-    Ok(())
 }
 
 /// The failed points of every input, by id.

@@ -13,8 +13,8 @@ use rayon::prelude::*;
 
 use bbi_results::schema::Table;
 use bbi_results::{
-    KernelKind, LOCK_FILE, MANIFEST, Manifest, P, PARAMS, Provenance, ResultsDir, RunRecord, Shard,
-    Spec, SpecError, SpecErrors, host_name, rfc3339_utc, shell_join,
+    KernelKind, MANIFEST, Manifest, P, PARAMS, Provenance, ResultsDir, RunRecord, Shard, Spec,
+    SpecError, SpecErrors, host_name, rfc3339_utc, shell_join,
 };
 use bbi_sim::{McConfig, instrument};
 
@@ -268,7 +268,11 @@ fn chunks(spec: &Spec, grid: &Grid, ids: &[u64]) -> Vec<Vec<u64>> {
 /// Batches of earlier runs: the parts if any (flag true), else complete final tables.
 fn previous(out: &Path) -> Result<(Vec<[RecordBatch; 4]>, bool), SweepError> {
     let parts = read_parts(out)?;
-    if !parts.is_empty() || !ResultsDir::new(out).is_complete() {
+    if !parts.is_empty()
+        || !Table::ALL
+            .iter()
+            .all(|t| ResultsDir::new(out).table(*t).is_file())
+    {
         return Ok((parts, true));
     }
     let mut tables = Vec::new();
@@ -285,7 +289,7 @@ fn previous(out: &Path) -> Result<(Vec<[RecordBatch; 4]>, bool), SweepError> {
 
 /// A folder without `sweep.json` is not ours: refuse it unless it is empty (or absent),
 /// rather than overwrite what it holds.
-fn refuse_foreign_files(out: &Path) -> Result<(), SweepError> {
+pub(crate) fn refuse_foreign_files(out: &Path) -> Result<(), SweepError> {
     const SHOWN: usize = 5;
     let mut names: Vec<String> = match fs::read_dir(out) {
         Ok(entries) => entries
@@ -297,7 +301,7 @@ fn refuse_foreign_files(out: &Path) -> Result<(), SweepError> {
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(()),
         Err(e) => return Err(SweepError::io(out, e)),
     };
-    names.retain(|n| n != LOCK_FILE);
+    names.retain(|n| !ResultsDir::is_layout_entry(n));
     if names.is_empty() {
         return Ok(());
     }
@@ -381,6 +385,10 @@ fn changed_keys(old: &serde_json::Value, new: &serde_json::Value) -> String {
         }
     }
     keys.extend(old.keys().filter(|k| !new.contains_key(*k)).cloned());
+    if keys.is_empty() {
+        // Same values, different hash: a spec written by another version of bbi.
+        return "written by another version of bbi".to_owned();
+    }
     format!("changed: {}", keys.join(", "))
 }
 

@@ -7,7 +7,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use bbi_results::{ResultsDir, shell_quote};
+use bbi_results::{LOCK_FILE, ResultsDir, shell_quote};
 
 /// Everything the scripts depend on; all paths absolute.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -182,6 +182,11 @@ pub fn array_script(plan: &Plan) -> String {
         s,
         "i=${{SLURM_ARRAY_TASK_ID:?run this script with sbatch as a job array}}"
     );
+    // This task is the shard folder's only writer: `bbi slurm` submits again only after
+    // every job of the previous submission has left the queue, so a lock found here was
+    // left by a task killed on another node (time limit, node failure), whose process
+    // cannot be checked from this one.
+    let _ = writeln!(s, "rm -f {}/\"$i\"/{LOCK_FILE}", quoted(&plan.shards_dir()));
     let sweep = format!(
         "{} sweep {} --shard \"$i/{}\" --out {}/\"$i\" --resume --quiet --threads {}",
         quoted(&plan.bbi),
@@ -309,6 +314,7 @@ mod tests {
                 "#SBATCH --mem=4G",
             ]
         );
+        assert!(s.contains("rm -f /scratch/results/smoke/shards/\"$i\"/.lock\n"));
         assert!(s.contains(
             "/opt/bbi/bin/bbi sweep '/home/u/my sweeps/smoke.toml' --shard \"$i/4\" \
              --out /scratch/results/smoke/shards/\"$i\" --resume --quiet --threads 8 \
