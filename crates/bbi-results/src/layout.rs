@@ -12,6 +12,8 @@ use crate::lock::{FolderLock, LOCK_FILE};
 const SHARDS: &str = "shards";
 /// Sub-folder of the job scripts and logs of a Slurm run.
 const SLURM: &str = "slurm";
+/// Sub-folder of the report a Slurm run's merge job renders.
+const REPORT: &str = "report";
 use crate::records::MANIFEST;
 use crate::schema::Table;
 
@@ -77,7 +79,14 @@ impl ResultsDir {
     /// lock, and the shard and job folders of a Slurm run): an empty results folder may
     /// hold these.
     pub fn is_layout_entry(name: &str) -> bool {
-        [LOCK_FILE, SHARDS, SLURM].contains(&name)
+        [LOCK_FILE, SHARDS, SLURM, REPORT].contains(&name)
+    }
+
+    /// Where the merge job of a Slurm run writes the report: `report/` inside the
+    /// results folder, since the job's working directory is the cluster's choice.
+    /// Interactive runs use [`ResultsDir::default_report_dir`].
+    pub fn slurm_report(&self) -> PathBuf {
+        self.root.join(REPORT)
     }
 
     /// The folder of shard `index`.

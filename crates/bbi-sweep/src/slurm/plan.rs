@@ -71,7 +71,7 @@ impl Plan {
 
     /// Folder of the rendered report.
     pub fn report_dir(&self) -> PathBuf {
-        self.results.join("report")
+        ResultsDir::new(&self.results).slurm_report()
     }
 }
 
