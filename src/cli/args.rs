@@ -1,6 +1,6 @@
 //! Argument types shared by several subcommands.
 
-use bbi_results::Choice;
+use bbi_results::{Choice, Kind, P, ParamSet};
 use clap::builder::{PossibleValuesParser, TypedValueParser as _, ValueParser};
 
 /// Output format of `bbi eval` and `bbi mc`.
@@ -36,6 +36,32 @@ impl BeamScaling {
     /// Whether the beam scales with frequency.
     pub fn scales(self) -> bool {
         self == Self::Diffraction
+    }
+}
+
+/// The command-line flag of a registry parameter.
+pub fn flag(p: P) -> String {
+    match p {
+        P::BeamFrequencyScaling => "--beam-scaling".to_owned(),
+        p => format!("--{}", p.name().replace('_', "-")),
+    }
+}
+
+/// The numeric flags whose values differ from the registry's defaults, `--a/--b`: the
+/// suspects when a result is not finite and no single parameter can be blamed.
+pub fn changed_flags(params: &ParamSet, extra: &[&str]) -> String {
+    let defaults = ParamSet::defaults();
+    let mut flags: Vec<String> = P::ALL
+        .iter()
+        .filter(|p| matches!(p.def().kind, Kind::Float | Kind::Int))
+        .filter(|p| !params.get(**p).matches(defaults.get(**p)))
+        .map(|p| flag(*p))
+        .collect();
+    flags.extend(extra.iter().map(|f| (*f).to_owned()));
+    if flags.is_empty() {
+        "configuration".to_owned()
+    } else {
+        flags.join("/")
     }
 }
 

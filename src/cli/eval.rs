@@ -11,7 +11,7 @@ use bbi_physics::{
 
 use bbi_results::{P, ParamSet, Value as Param};
 
-use super::args::{BeamScaling, Format};
+use super::args::{BeamScaling, Format, changed_flags};
 use super::usage;
 use bbi_results::schema::ELL_COLUMNS;
 
@@ -36,6 +36,9 @@ Defaults are the paper's fiducial instrument (15°, 90 GHz, 20% Gaussian band).
 Example:
   bbi eval --fwhm-deg 15 --nu0-ghz 90 --bandwidth 0.2 --bandpass gaussian \\
            --ell 50,100,150,200 --n-subbands 1,2,5 --format json";
+
+/// The default `--ell` list.
+const DEFAULT_ELL: &str = "50,100,150,200";
 
 /// Analytic smearing quantities (κ1, Ω_s, K_sp, K_sp^SB, ...) of one configuration
 /// (see [`CONVENTIONS`]).
@@ -77,12 +80,18 @@ pub struct Args {
         long,
         value_name = "LIST",
         value_delimiter = ',',
-        default_value = "50,100,150,200",
+        default_value = DEFAULT_ELL,
         allow_hyphen_values = true
     )]
     ell: Vec<String>,
     /// Numbers of virtual sub-bands n ≥ 1 (comma list).
-    #[arg(long, value_name = "LIST", value_delimiter = ',', default_value = "1")]
+    #[arg(
+        long,
+        value_name = "LIST",
+        value_delimiter = ',',
+        default_value = "1",
+        allow_hyphen_values = true
+    )]
     n_subbands: Vec<u32>,
     /// Output format: table (human, with a header of derived instrument numbers),
     /// json (an array of records, one per line) or csv.
@@ -215,18 +224,19 @@ fn flag_of(parameter: &str) -> &'static str {
     }
 }
 
-/// A physics error as a usage error naming the flag at fault.
-fn physics_usage(err: &PhysicsError) -> anyhow::Error {
+/// A physics error as a usage error naming the flag at fault; for a result that is not
+/// finite, the flags the user changed (`suspects`).
+fn physics_usage(err: &PhysicsError, suspects: &str) -> anyhow::Error {
     match err {
         PhysicsError::OutOfRange { parameter, .. } => usage(flag_of(parameter), err),
         PhysicsError::Table { .. } => usage("--bandpass", err),
-        PhysicsError::NonFinite { .. } => usage("configuration", err),
+        PhysicsError::NonFinite { .. } => usage(suspects, err),
     }
 }
 
 /// Builds the instrument from the arguments, the registry's limits checked first (the
 /// same as a sweep spec's); every rejection names its argument.
-fn instrument(args: &Args) -> anyhow::Result<Instrument> {
+fn instrument(args: &Args) -> anyhow::Result<(Instrument, ParamSet)> {
     let mut params = ParamSet::defaults();
     for (p, value) in [
         (P::FwhmDeg, args.fwhm_deg),
@@ -238,7 +248,7 @@ fn instrument(args: &Args) -> anyhow::Result<Instrument> {
             .map_err(|e| usage(flag_of(p.name()), e))?;
     }
     let beam = Beam::from_fwhm_deg(args.fwhm_deg, args.beam_scaling.scales())
-        .map_err(|e| physics_usage(&e))?;
+        .map_err(|e| physics_usage(&e, "--fwhm-deg"))?;
     let from = match args.bandwidth_convention {
         ConventionArg::Paper => BandwidthConvention::Paper,
         ConventionArg::Qubic => BandwidthConvention::QubicEdges,
@@ -250,16 +260,17 @@ fn instrument(args: &Args) -> anyhow::Result<Instrument> {
             .set(P::Bandwidth, Param::Float(bandpass.bandwidth()))
             .map_err(|e| usage("--bandwidth", e))?;
     }
-    Ok(Instrument {
+    let instrument = Instrument {
         beam,
         bandpass,
         nu0_ghz: args.nu0_ghz,
         t_cmb_k: args.t_cmb_k,
-    })
+    };
+    Ok((instrument, params))
 }
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
-    let instrument = instrument(args)?;
+    let (instrument, params) = instrument(args)?;
     let ells = parse_ells(&args.ell)?;
     for &n in &args.n_subbands {
         ParamSet::defaults()
@@ -271,8 +282,14 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     } else {
         KernelModel::Approximate
     };
-    let records =
-        ell_records(&instrument, &ells, &args.n_subbands, model).map_err(|e| physics_usage(&e))?;
+    let records = ell_records(&instrument, &ells, &args.n_subbands, model).map_err(|e| {
+        let ell_flag: &[&str] = if args.ell.join(",") == DEFAULT_ELL {
+            &[]
+        } else {
+            &["--ell"]
+        };
+        physics_usage(&e, &changed_flags(&params, ell_flag))
+    })?;
     let text = match args.format {
         Format::Json => json(&records)?,
         Format::Csv => csv(&records),

@@ -13,7 +13,7 @@ use bbi_results::{
 use bbi_sim::{McConfig, McResult, Reconstruction, SampleCount, SimError};
 use serde_json::{Map, Value};
 
-use super::args::{BeamScaling, Format, choice};
+use super::args::{BeamScaling, Format, changed_flags, choice, flag};
 use super::eval::bandpass_arg;
 use super::usage;
 
@@ -72,7 +72,7 @@ fn field_line(out: &mut String, name: &str, text: &str) {
 #[command(after_long_help = fields_help())]
 pub struct Args {
     /// Number of horns N_h, a square n² (n ≥ 2).
-    #[arg(long, value_name = "N", default_value_t = McConfig::default().n_horns)]
+    #[arg(long, value_name = "N", allow_hyphen_values = true, default_value_t = McConfig::default().n_horns)]
     n_horns: usize,
     /// Horn spacing in wavelengths at ν0 (> 0; 8 gives ℓ from 50 to 213 for 4×4).
     #[arg(long, value_name = "LAMBDA", allow_hyphen_values = true,
@@ -109,7 +109,7 @@ pub struct Args {
           default_value_t = phase_law_name(&McConfig::default().phase_law).to_owned())]
     phase_law: String,
     /// Number of virtual sub-bands n_vsb (≥ 1).
-    #[arg(long, value_name = "N", default_value_t = McConfig::default().n_subbands)]
+    #[arg(long, value_name = "N", allow_hyphen_values = true, default_value_t = McConfig::default().n_subbands)]
     n_subbands: usize,
     /// Design matrix: auto (monochromatic for one sub-band or the constant law, whose
     /// sub-band columns are identical; extended otherwise), monochromatic, extended or
@@ -123,20 +123,26 @@ pub struct Args {
           default_value_t = McConfig::default().phase_scheme)]
     phase_scheme: PhaseScheme,
     /// Number of discrete phase values N_φ (≥ 2).
-    #[arg(long, value_name = "N", default_value_t = McConfig::default().n_phases)]
+    #[arg(long, value_name = "N", allow_hyphen_values = true, default_value_t = McConfig::default().n_phases)]
     n_phases: usize,
     /// Range of the N_φ phase values in turns: Φ_m = 2π·range·m/N_φ (> 0).
     #[arg(long, value_name = "TURNS", allow_hyphen_values = true,
           default_value_t = McConfig::default().phase_range_turns)]
     phase_range_turns: f64,
     /// Number of CMB realizations (≥ 1).
-    #[arg(long, value_name = "N", default_value_t = McConfig::default().n_maps)]
+    #[arg(long, value_name = "N", allow_hyphen_values = true, default_value_t = McConfig::default().n_maps)]
     n_maps: usize,
     /// Seed of every random draw.
-    #[arg(long, value_name = "SEED", default_value_t = McConfig::default().seed)]
+    #[arg(long, value_name = "SEED", allow_hyphen_values = true,
+          default_value_t = McConfig::default().seed)]
     seed: u64,
     /// Number of bolometer samples N_d (≥ the number of unknowns).
-    #[arg(long, value_name = "N", conflicts_with = "n_samples_factor")]
+    #[arg(
+        long,
+        value_name = "N",
+        allow_hyphen_values = true,
+        conflicts_with = "n_samples_factor"
+    )]
     n_samples: Option<usize>,
     #[arg(long, value_name = "F", allow_hyphen_values = true, help = format!(
         "N_d as a factor of the number of unknowns [default: {}]",
@@ -144,7 +150,7 @@ pub struct Args {
     ))]
     n_samples_factor: Option<f64>,
     /// Number of frequency nodes of the band integral (≥ 4).
-    #[arg(long, value_name = "N", default_value_t = McConfig::default().n_freq)]
+    #[arg(long, value_name = "N", allow_hyphen_values = true, default_value_t = McConfig::default().n_freq)]
     n_freq: usize,
     /// Photon noise: NET per bolometer sample in μK√s (> 0) [default: noise-free].
     #[arg(long, value_name = "UK_SQRT_S", allow_hyphen_values = true)]
@@ -192,15 +198,6 @@ fn samples_text(count: SampleCount) -> String {
     match count {
         SampleCount::Factor(f) => format!("{f}"),
         SampleCount::Absolute(n) => format!("none, {n} samples"),
-    }
-}
-
-/// The command-line flag of a registry parameter.
-fn flag(p: P) -> String {
-    match p {
-        P::BeamFrequencyScaling => "--beam-scaling".to_owned(),
-        P::Bandpass => "--bandpass".to_owned(),
-        p => format!("--{}", p.name().replace('_', "-")),
     }
 }
 
@@ -308,12 +305,9 @@ fn sub_banded(config: &McConfig) -> bool {
 /// reason, with a hint at the likely cause of a singular design matrix.
 fn rejection(err: &SimError, args: &Args, config: &McConfig) -> anyhow::Error {
     if let SimError::NonFinite { .. } = err {
-        let flag = if config.net_uk_sqrt_s.is_some() {
-            "--net-uk-sqrt-s"
-        } else {
-            "configuration"
-        };
-        return usage(flag, err);
+        let suspects =
+            params(args).map_or_else(|_| "configuration".to_owned(), |p| changed_flags(&p, &[]));
+        return usage(&suspects, err);
     }
     let flag = match err.parameter() {
         Some("n_samples") if args.n_samples.is_none() => "--n-samples-factor".to_owned(),

@@ -104,16 +104,14 @@ fn a_phase_law_of_huge_factors_is_refused() {
 
 #[test]
 fn non_finite_results_are_refused_never_printed() {
+    // The flags the user changed are the suspects of a result that is not finite.
     for (args, flag) in [
         (
             &["eval", "--refined", "--ell", "100", "--bandwidth", "1e-15"][..],
-            "configuration",
+            "--bandwidth/--ell",
         ),
-        (
-            &["eval", "--refined", "--t-cmb-k", "1e-300"],
-            "configuration",
-        ),
-        (&["eval", "--ell", "1e300"], "configuration"),
+        (&["eval", "--refined", "--t-cmb-k", "1e-300"], "--t-cmb-k"),
+        (&["eval", "--ell", "1e300"], "--ell"),
         (&["eval", "--fwhm-deg", "1e308"], "--fwhm-deg"),
         (&["eval", "--refined", "--nu0-ghz", "1e300"], "--nu0-ghz"),
         (
@@ -302,10 +300,41 @@ fn finite_or_refused(args: &[&str]) {
                 "{args:?} printed null: {said}"
             );
         }
-        Some(2) => assert_eq!(text(&out.stderr).lines().count(), 1, "{args:?}"),
+        Some(2) => {
+            let err = text(&out.stderr);
+            assert_eq!(err.lines().count(), 1, "{args:?}: {err}");
+            // The line names a flag (the one at fault, or the suspects of a non-finite
+            // result).
+            assert!(err.contains("--"), "{args:?}: {err}");
+        }
         other => panic!("{args:?}: exit {other:?}: {}", text(&out.stderr)),
     }
     assert!(took < Duration::from_secs(30), "{args:?} took {took:?}");
+}
+
+/// `n` reproducible random floats: random sign, mantissa and decade in 1e-30..1e30.
+fn random_values(seed: u64, n: usize) -> Vec<String> {
+    let mut state = seed.wrapping_mul(6_364_136_223_846_793_005).wrapping_add(1);
+    let mut next = move || {
+        state = state
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    (0..n)
+        .map(|_| {
+            let sign = if next() < 0.2 { -1.0 } else { 1.0 };
+            let decade = (60.0 * next() - 30.0).round();
+            format!("{:e}", sign * (1.0 + 9.0 * next()) * 10f64.powf(decade))
+        })
+        .collect()
+}
+
+/// The awkward values and a few random ones for flag number `k`.
+fn values_for(k: u64) -> Vec<String> {
+    let mut values: Vec<String> = AWKWARD.iter().map(|v| (*v).to_owned()).collect();
+    values.extend(random_values(k + 1, 4));
+    values
 }
 
 #[test]
@@ -316,11 +345,12 @@ fn every_numeric_flag_gives_finite_output_or_a_one_line_refusal() {
         "--bandwidth",
         "--t-cmb-k",
         "--ell",
+        "--n-subbands",
     ];
-    for flag in eval_flags {
-        for value in AWKWARD {
+    for (k, flag) in (0..).zip(eval_flags) {
+        for value in values_for(k) {
             for refined in [false, true] {
-                let mut args = vec!["eval", flag, value, "--format", "json"];
+                let mut args = vec!["eval", flag, &value, "--format", "json"];
                 if refined {
                     args.push("--refined");
                 }
@@ -340,13 +370,18 @@ fn every_numeric_flag_gives_finite_output_or_a_one_line_refusal() {
         "--n-phases",
         "--n-freq",
         "--n-subbands",
+        "--n-samples",
+        "--seed",
+        "--sample-time-s",
     ];
-    for flag in mc_flags {
-        for value in AWKWARD {
+    for (k, flag) in (100..).zip(mc_flags) {
+        for value in values_for(k) {
             let mut args = vec!["mc", "--n-horns", "4", "--n-maps", "2", "--format", "json"];
-            args.extend([flag, value]);
-            if flag == "--net-uk-sqrt-s" || flag == "--sample-time-s" {
-                args.extend(["--sample-time-s", "1"]);
+            args.extend([flag, &value]);
+            match flag {
+                "--net-uk-sqrt-s" => args.extend(["--sample-time-s", "1"]),
+                "--sample-time-s" => args.extend(["--net-uk-sqrt-s", "300"]),
+                _ => {}
             }
             finite_or_refused(&args);
         }

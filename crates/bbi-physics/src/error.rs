@@ -16,8 +16,9 @@ pub enum PhysicsError {
     /// A computed quantity is not a finite number: the configuration lies outside the
     /// range where the kernels can be evaluated in double precision.
     #[error(
-        "{quantity} = {value} at ℓ = {ell} is not a finite number: the kernels cannot be \
-         evaluated for this configuration (check bandwidth, nu0_ghz, t_cmb_k and ℓ)"
+        "{quantity} = {value} at ℓ = {} is not a finite number: the kernels cannot be \
+         evaluated for this configuration (check bandwidth, nu0_ghz, t_cmb_k and ℓ)",
+        readable(*ell)
     )]
     NonFinite {
         /// The quantity's name (an ell-table column).
@@ -37,6 +38,15 @@ pub enum PhysicsError {
         /// What is wrong.
         reason: String,
     },
+}
+
+/// A number in plain notation, or scientific beyond 1e15 (ℓ = 1e300 is not 301 digits).
+fn readable(x: f64) -> String {
+    if x.abs() >= 1e15 {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
 }
 
 /// ", line N" for an error on one row; nothing for the table as a whole (line 0).
