@@ -51,6 +51,10 @@ pub struct Args {
         allow_hyphen_values = true
     )]
     leakage_threshold: f64,
+    /// Draw the figures of every Monte-Carlo run [default: beyond 8 runs, an overview
+    /// figure and the 8 most biased runs; the table always lists every run].
+    #[arg(long)]
+    all_mc_figures: bool,
     /// Documents to write, comma-separated: html, md.
     #[arg(long, value_name = "LIST", default_value = "html,md")]
     format: String,
@@ -91,6 +95,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     });
     opts.reference_ell = args.reference_ell;
     opts.leakage_threshold = args.leakage_threshold;
+    opts.all_mc_figures = args.all_mc_figures;
     opts.validate().map_err(classify)?;
     let templates = match &args.templates {
         Some(dir) => Templates::from_dir(dir),

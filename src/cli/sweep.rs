@@ -238,10 +238,11 @@ fn dry_run(spec: &Spec, shard: Option<Shard>, threads: usize) -> String {
         ),
         format!(
             "estimated cost: {} of CPU (~{} on {threads} threads); memory up to {} per MC \
-             point",
+             point, {} with {threads} points at once",
             human_seconds(e.core_seconds),
             human_seconds(e.core_seconds / threads as f64),
-            human_bytes(e.max_point_bytes)
+            human_bytes(e.max_point_bytes),
+            human_bytes(e.max_point_bytes * threads as f64)
         ),
         format!("spec hash: {}", spec.hash()),
         "first rows:".to_owned(),

@@ -601,3 +601,27 @@ fn a_report_of_failed_points_says_what_happened() {
         assert_eq!(header.matches("K_sp at").count(), 1, "{header}");
     }
 }
+
+#[test]
+fn an_unfinished_or_damaged_results_folder_gives_no_report() {
+    let dir = scratch("damaged");
+    let out_dir = dir.join("out");
+    let run = bbi(&["sweep", SMOKE, "--out", path_str(&out_dir), "--quiet"]);
+    assert_eq!(run.status.code(), Some(0), "{}", text(&run.stderr));
+    // A run interrupted before its tables: only completed batches in .parts/.
+    let unfinished = dir.join("unfinished");
+    std::fs::create_dir_all(unfinished.join(".parts")).unwrap();
+    // A table deleted after the run.
+    std::fs::remove_file(out_dir.join("mc_spectra.parquet")).unwrap();
+    for (folder, said) in [
+        (&unfinished, "an unfinished run"),
+        (&out_dir, "mc_spectra.parquet is missing"),
+    ] {
+        let report = dir.join("report");
+        let out = bbi(&["report", path_str(folder), "--out", path_str(&report)]);
+        let err = text(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains(said), "{err}");
+        assert!(!report.exists(), "nothing written");
+    }
+}

@@ -11,6 +11,9 @@ pub struct ReportOptions {
     pub reference_ell: f64,
     /// Leakage below which a number of sub-bands counts as sufficient.
     pub leakage_threshold: f64,
+    /// Draw the two figures of every Monte-Carlo run, however many; by default a large
+    /// Monte-Carlo grid gets an overview figure and the most biased runs only.
+    pub all_mc_figures: bool,
     /// Who ran the report, where and when.
     pub invocation: Invocation,
 }
@@ -32,6 +35,7 @@ impl ReportOptions {
         Self {
             reference_ell: 100.0,
             leakage_threshold: 1e-3,
+            all_mc_figures: false,
             invocation,
         }
     }

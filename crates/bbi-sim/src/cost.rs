@@ -19,7 +19,9 @@ pub const MAX_RUN_CORE_SECONDS: f64 = 7.0 * 86_400.0;
 pub struct Cost {
     /// Peak memory in bytes (design matrix and its factorization, samples, sky modes).
     pub bytes: f64,
-    /// CPU time in core-seconds (a model fitted on this code, good to a factor ~2).
+    /// CPU time in core-seconds: a rough model that errs on the high side (the default
+    /// study's sweep, Monte-Carlo and analytic points together, is estimated at 28 core-s
+    /// and measured at about 10).
     pub core_seconds: f64,
     /// Unknowns of the design matrix.
     pub n_unknowns: f64,

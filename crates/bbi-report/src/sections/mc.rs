@@ -83,7 +83,11 @@ pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
         s.absent = Some("No completed point has Monte-Carlo spectra.".into());
         return Ok(());
     }
-    let shown = shown_runs(&runs);
+    let shown = if b.opts.all_mc_figures {
+        runs.iter().collect()
+    } else {
+        shown_runs(&runs)
+    };
     if shown.len() < runs.len() {
         b.add_figure(
             s,
