@@ -359,6 +359,8 @@ fn every_numeric_flag_gives_finite_output_or_a_one_line_refusal() {
         }
     }
     let mc_flags = [
+        "--n-horns",
+        "--n-maps",
         "--horn-spacing-lambda",
         "--fwhm-deg",
         "--nu0-ghz",
@@ -376,8 +378,13 @@ fn every_numeric_flag_gives_finite_output_or_a_one_line_refusal() {
     ];
     for (k, flag) in (100..).zip(mc_flags) {
         for value in values_for(k) {
-            let mut args = vec!["mc", "--n-horns", "4", "--n-maps", "2", "--format", "json"];
-            args.extend([flag, &value]);
+            let mut args = vec!["mc", "--format", "json", flag, &value];
+            // A small run, unless the flag under test sizes it.
+            for (name, small) in [("--n-horns", "4"), ("--n-maps", "2")] {
+                if name != flag {
+                    args.extend([name, small]);
+                }
+            }
             match flag {
                 "--net-uk-sqrt-s" => args.extend(["--sample-time-s", "1"]),
                 "--sample-time-s" => args.extend(["--net-uk-sqrt-s", "300"]),
@@ -391,19 +398,25 @@ fn every_numeric_flag_gives_finite_output_or_a_one_line_refusal() {
 #[test]
 fn every_numeric_spec_parameter_gives_finite_tables_or_a_refusal() {
     let dir = scratch("spec-values");
-    for param in ["bandwidth", "fwhm_deg", "nu0_ghz", "t_cmb_k"] {
+    let numeric = bbi_results::PARAMS
+        .iter()
+        .filter(|p| matches!(p.kind, bbi_results::Kind::Float | bbi_results::Kind::Int));
+    for param in numeric.map(|p| p.name) {
         for value in [
-            "nan", "inf", "-inf", "0", "-1", "1e308", "1e-308", "1e-15", "3.7",
+            "nan", "inf", "-inf", "0", "-1", "1e308", "1e-308", "1e-15", "3.7", "12",
         ] {
+            // A small Monte-Carlo on the point, unless the parameter under test sizes it.
+            let mut fixed = format!("kernel_model = \"refined\"\n{param} = {value}\n");
+            for (name, small) in [("n_horns", "4"), ("n_maps", "2")] {
+                if name != param {
+                    fixed += &format!("{name} = {small}\n");
+                }
+            }
             let spec = dir.join(format!("{param}.toml"));
-            std::fs::write(
-                &spec,
-                format!(
-                    "name = \"p\"\nstages = [\"analytic\"]\nell = [50, 150]\n[fixed]\n\
-                     kernel_model = \"refined\"\n{param} = {value}\n"
-                ),
-            )
-            .unwrap();
+            let text_of_spec = format!(
+                "name = \"p\"\nstages = [\"analytic\", \"mc\"]\nell = [50, 150]\n[fixed]\n{fixed}"
+            );
+            std::fs::write(&spec, text_of_spec).unwrap();
             let out_dir = dir.join(format!("out-{param}-{value}"));
             let args = [
                 "sweep",
@@ -416,10 +429,10 @@ fn every_numeric_spec_parameter_gives_finite_tables_or_a_refusal() {
             let err = text(&out.stderr);
             match out.status.code() {
                 Some(0) => assert!(tables_are_finite(&out_dir), "{args:?}"),
-                // A value the registry refuses names the parameter; a point whose result
-                // is not finite fails and names its values.
+                // A value the registry refuses names the parameter; a point that fails
+                // (a non-finite result, a singular design) is listed with its values.
                 Some(2) => assert!(err.contains(param), "{args:?}: {err}"),
-                Some(3) => assert!(err.contains("not a finite number"), "{args:?}: {err}"),
+                Some(3) => assert!(err.contains("failed points' values"), "{args:?}: {err}"),
                 other => panic!("{args:?}: exit {other:?}: {err}"),
             }
             assert!(took < Duration::from_secs(30), "{args:?} took {took:?}");
