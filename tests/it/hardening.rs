@@ -4,6 +4,7 @@
 //! The property test feeds awkward values to every numeric parameter of `bbi eval`,
 //! `bbi mc` and a sweep spec, with a time and a memory bound.
 
+use std::fmt::Write as _;
 use std::path::Path;
 use std::process::{Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -409,7 +410,7 @@ fn every_numeric_spec_parameter_gives_finite_tables_or_a_refusal() {
             let mut fixed = format!("kernel_model = \"refined\"\n{param} = {value}\n");
             for (name, small) in [("n_horns", "4"), ("n_maps", "2")] {
                 if name != param {
-                    fixed += &format!("{name} = {small}\n");
+                    let _ = writeln!(fixed, "{name} = {small}");
                 }
             }
             let spec = dir.join(format!("{param}.toml"));
