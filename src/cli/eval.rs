@@ -11,7 +11,7 @@ use bbi_physics::{
 
 use bbi_results::{P, ParamSet, Value as Param};
 
-use super::args::{BeamScaling, Format, changed_flags};
+use super::args::{BeamScaling, Format, changed_flags, flag};
 use super::usage;
 use bbi_results::schema::ELL_COLUMNS;
 
@@ -213,14 +213,13 @@ pub(super) fn bandpass_arg(
 }
 
 /// The flag of a physics parameter name (as `PhysicsError` spells it).
-fn flag_of(parameter: &str) -> &'static str {
+fn flag_of(parameter: &str) -> String {
     match parameter {
-        "fwhm_deg" | "omega_sr" => "--fwhm-deg",
-        "nu0_ghz" => "--nu0-ghz",
-        "t_cmb_k" => "--t-cmb-k",
-        "bandwidth" => "--bandwidth",
-        "n_subbands" => "--n-subbands",
-        _ => "--ell",
+        // The solid angle follows from the FWHM.
+        "omega_sr" => "--fwhm-deg".to_owned(),
+        name => {
+            bbi_results::param_index(name).map_or_else(|| "--ell".to_owned(), |i| flag(P::ALL[i]))
+        }
     }
 }
 
@@ -228,7 +227,7 @@ fn flag_of(parameter: &str) -> &'static str {
 /// finite, the flags the user changed (`suspects`).
 fn physics_usage(err: &PhysicsError, suspects: &str) -> anyhow::Error {
     match err {
-        PhysicsError::OutOfRange { parameter, .. } => usage(flag_of(parameter), err),
+        PhysicsError::OutOfRange { parameter, .. } => usage(&flag_of(parameter), err),
         PhysicsError::Table { .. } => usage("--bandpass", err),
         PhysicsError::NonFinite { .. } => usage(suspects, err),
     }
@@ -245,7 +244,7 @@ fn instrument(args: &Args) -> anyhow::Result<(Instrument, ParamSet)> {
     ] {
         params
             .set(p, Param::Float(value))
-            .map_err(|e| usage(flag_of(p.name()), e))?;
+            .map_err(|e| usage(&flag(p), e))?;
     }
     let beam = Beam::from_fwhm_deg(args.fwhm_deg, args.beam_scaling.scales())
         .map_err(|e| physics_usage(&e, "--fwhm-deg"))?;

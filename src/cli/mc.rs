@@ -8,7 +8,8 @@ use anyhow::Context as _;
 use bbi_physics::{Bandpass, BandwidthConvention, PhaseLaw};
 use bbi_results::schema::{McScalar, col};
 use bbi_results::{
-    BandShape, P, ParamSet, PhaseScheme, ReconstructionChoice, ShifterLaw, Value as Param,
+    BandShape, Choice as _, P, ParamSet, PhaseScheme, ReconstructionChoice, ShifterLaw,
+    Value as Param,
 };
 use bbi_sim::{McConfig, McResult, Reconstruction, SampleCount, SimError};
 use serde_json::{Map, Value};
@@ -230,13 +231,13 @@ fn params(args: &Args) -> anyhow::Result<ParamSet> {
         (P::UvStep, Param::Float(args.uv_step)),
         (P::AutoTerms, Param::Bool(args.auto_terms)),
     ];
-    if let Some(shape) = BandShape::ALL.iter().find(|s| s.name() == args.bandpass) {
+    if let Some(shape) = BandShape::from_name(&args.bandpass) {
         values.push((P::Bandpass, Param::Str(shape.name().to_owned())));
         if let Some(b) = args.bandwidth {
             values.push((P::Bandwidth, Param::Float(b)));
         }
     }
-    if let Some(law) = ShifterLaw::ALL.iter().find(|l| l.name() == args.phase_law) {
+    if let Some(law) = ShifterLaw::from_name(&args.phase_law) {
         values.push((P::PhaseLaw, Param::Str(law.name().to_owned())));
     }
     if let Some(f) = args.n_samples_factor {
@@ -274,7 +275,7 @@ fn config(args: &Args) -> anyhow::Result<McConfig> {
     let mut config =
         McConfig::from_params(&params, args.seed).map_err(|e| usage("--bandwidth", e))?;
     let nu0_ghz = config.nu0_ghz;
-    if BandShape::ALL.iter().all(|s| s.name() != args.bandpass) {
+    if BandShape::from_name(&args.bandpass).is_none() {
         config.bandpass = bandpass_arg(
             &args.bandpass,
             args.bandwidth,
@@ -282,7 +283,7 @@ fn config(args: &Args) -> anyhow::Result<McConfig> {
             nu0_ghz,
         )?;
     }
-    if ShifterLaw::ALL.iter().all(|l| l.name() != args.phase_law) {
+    if ShifterLaw::from_name(&args.phase_law).is_none() {
         let path = &args.phase_law;
         let text = std::fs::read_to_string(path)
             .map_err(|e| usage("--phase-law", format!("cannot read {path}: {e}")))?;

@@ -62,7 +62,13 @@ impl ResultsDir {
     /// Whether the run finished: every final table is present and no part of an
     /// unfinished run (or of an interrupted compaction) is left.
     pub fn is_complete(&self) -> bool {
-        Table::ALL.iter().all(|t| self.table(*t).is_file()) && !self.parts().exists()
+        self.has_all_tables() && !self.parts().exists()
+    }
+
+    /// Whether every final table is present (an interrupted compaction may have left
+    /// `.parts/` beside them; see [`ResultsDir::is_complete`]).
+    pub fn has_all_tables(&self) -> bool {
+        Table::ALL.iter().all(|t| self.table(*t).is_file())
     }
 
     /// Whether a run started here and did not finish (completed batches in `.parts/`).

@@ -625,6 +625,11 @@ impl ParamSet {
         self.get(p).as_bool().unwrap_or_else(|| kind_bug(p))
     }
 
+    /// A named parameter as its text.
+    pub fn text(&self, p: P) -> &str {
+        self.get(p).as_str().unwrap_or_else(|| kind_bug(p))
+    }
+
     /// A named parameter as its enum.
     pub fn choice<C: Choice>(&self, p: P) -> C {
         self.get(p)

@@ -268,11 +268,7 @@ fn chunks(spec: &Spec, grid: &Grid, ids: &[u64]) -> Vec<Vec<u64>> {
 /// Batches of earlier runs: the parts if any (flag true), else complete final tables.
 fn previous(out: &Path) -> Result<(Vec<[RecordBatch; 4]>, bool), SweepError> {
     let parts = read_parts(out)?;
-    if !parts.is_empty()
-        || !Table::ALL
-            .iter()
-            .all(|t| ResultsDir::new(out).table(*t).is_file())
-    {
+    if !parts.is_empty() || !ResultsDir::new(out).has_all_tables() {
         return Ok((parts, true));
     }
     let mut tables = Vec::new();

@@ -26,7 +26,7 @@ use parquet::file::properties::WriterProperties;
 use parquet::schema::types::ColumnPath;
 
 use bbi_results::schema::{McScalar, SCHEMA_VERSION, STATUS_FAILED, STATUS_OK, Table, col, meta};
-use bbi_results::{Kind, PARAMS, Provenance, ResultsDir, Spec};
+use bbi_results::{Kind, P, Provenance, ResultsDir, Spec};
 
 use crate::arrow::ArrowSchema as _;
 use crate::error::SweepError;
@@ -83,30 +83,18 @@ fn batch(table: Table, columns: Vec<ArrayRef>) -> RecordBatch {
     RecordBatch::try_new(table.schema(), columns).expect("columns match the table schema")
 }
 
-/// The MC scalar column `name` of a summary (counts as floats, converted by the caller).
-/// A point value of another kind than its registry entry: points are built from
-/// [`bbi_results::ParamSet`]s, which check kinds, so this is a bug.
-fn kind_bug<T>(name: &str) -> T {
-    panic!("{name} holds a value of another kind")
-}
-
 fn points_batch(outcomes: &[PointOutcome]) -> RecordBatch {
     let mut cols: Vec<ArrayRef> = vec![Arc::new(UInt64Array::from_iter_values(
         outcomes.iter().map(|o| o.point.id),
     ))];
-    for (i, p) in PARAMS.iter().enumerate() {
-        let vals = outcomes.iter().map(|o| &o.point.values()[i]);
-        cols.push(match p.kind {
-            Kind::Float => floats(vals.map(|v| v.as_f64().unwrap_or_else(|| kind_bug(p.name)))),
-            Kind::Int => Arc::new(Int64Array::from_iter_values(
-                vals.map(|v| v.as_i64().unwrap_or_else(|| kind_bug(p.name))),
-            )),
-            Kind::Str => Arc::new(StringArray::from_iter_values(
-                vals.map(|v| v.as_str().unwrap_or_else(|| kind_bug(p.name))),
-            )),
+    for p in P::ALL {
+        let points = outcomes.iter().map(|o| &o.point);
+        cols.push(match p.def().kind {
+            Kind::Float => floats(points.map(|pt| pt.f(p))),
+            Kind::Int => Arc::new(Int64Array::from_iter_values(points.map(|pt| pt.i(p)))),
+            Kind::Str => Arc::new(StringArray::from_iter_values(points.map(|pt| pt.text(p)))),
             Kind::Bool => Arc::new(BooleanArray::from(
-                vals.map(|v| v.as_bool().unwrap_or_else(|| kind_bug(p.name)))
-                    .collect::<Vec<_>>(),
+                points.map(|pt| pt.flag(p)).collect::<Vec<_>>(),
             )),
         });
     }
