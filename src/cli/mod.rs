@@ -2,6 +2,8 @@
 
 mod args;
 mod eval;
+mod exact;
+mod instrument;
 mod mc;
 mod merge;
 mod report;
@@ -49,6 +51,8 @@ enum Command {
     Eval(eval::Args),
     /// Monte-Carlo simulation of one configuration: skies → samples → reconstruction → C_ℓ.
     Mc(mc::Args),
+    /// Exact expectations of one configuration (no maps): bias, leakage, noise, r_spurious, σ(r).
+    Exact(exact::Args),
     /// Run a sweep specification (`sweeps/*.toml`) and write Parquet tables.
     Sweep(sweep::Args),
     /// Merge shard outputs of one sweep into one dataset.
@@ -65,6 +69,7 @@ impl Cli {
         match self.command {
             Command::Eval(args) => eval::run(&args),
             Command::Mc(args) => mc::run(&args),
+            Command::Exact(args) => exact::run(&args),
             Command::Sweep(args) => sweep::run(&args),
             Command::Merge(args) => merge::run(&args),
             Command::Report(args) => report::run(&args),

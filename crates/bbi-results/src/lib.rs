@@ -8,6 +8,7 @@
 
 mod choices;
 mod error;
+mod exact_schema;
 mod layout;
 mod lock;
 mod params;
@@ -17,6 +18,7 @@ mod spec;
 
 pub use choices::{BandShape, Choice, KernelKind, PhaseScheme, ReconstructionChoice, ShifterLaw};
 pub use error::{ResultsError, is_user_path_error};
+pub use exact_schema::{EXACT_BIN_COLUMNS, EXACT_SCALARS, Quantity};
 pub use layout::{ResultsDir, Shard, folder_name};
 pub use lock::{FolderLock, LOCK_FILE};
 pub use params::{

@@ -232,6 +232,8 @@ pub enum Stage {
     Analytic,
     /// The Monte-Carlo only.
     Mc,
+    /// The exact stage only (its sensitivity model).
+    Exact,
 }
 
 /// One sweepable point parameter.
@@ -292,6 +294,10 @@ pub enum P {
     SampleTimeS,
     UvStep,
     AutoTerms,
+    NetBi20UkSqrtS,
+    ObservingTimeS,
+    NetHiUkSqrtS,
+    ImagerFwhmDeg,
 }
 
 /// Every point parameter, in the canonical order: the order of the columns of
@@ -498,11 +504,48 @@ pub static PARAMS: &[ParamDef] = &[
         stage: Stage::Mc,
         doc: "model the offset and same-horn ∥⊥ terms as 3 extra unknowns",
     },
+    ParamDef {
+        name: "net_bi_20_uk_sqrt_s",
+        kind: Kind::Float,
+        default: DefaultValue::F(300.0),
+        allowed: float(0.0, 1e9, true, false),
+        unit: "μK√s",
+        stage: Stage::Exact,
+        doc: "NET of a 20%-bandwidth bolometer (NET² ∝ 0.20/b is applied); noise of σ(r) and \
+              ΔC_ℓ^BI",
+    },
+    ParamDef {
+        name: "observing_time_s",
+        kind: Kind::Float,
+        default: DefaultValue::F(3.155_76e7),
+        allowed: float(0.0, 1e11, true, false),
+        unit: "s",
+        stage: Stage::Exact,
+        doc: "total integration time t of σ(r) and ΔC_ℓ^BI (default one year)",
+    },
+    ParamDef {
+        name: "net_hi_uk_sqrt_s",
+        kind: Kind::Float,
+        default: DefaultValue::F(300.0),
+        allowed: float(0.0, 1e9, true, false),
+        unit: "μK√s",
+        stage: Stage::Exact,
+        doc: "NET of the heterodyne interferometer compared with (heterodyne_ratio)",
+    },
+    ParamDef {
+        name: "imager_fwhm_deg",
+        kind: Kind::Float,
+        default: DefaultValue::F(0.5),
+        allowed: float(0.0, 180.0, true, false),
+        unit: "deg",
+        stage: Stage::Exact,
+        doc: "beam FWHM of the imager compared with (imager_ratio, via its window B_ℓ)",
+    },
 ];
 
 impl P {
     /// Every parameter, in registry order (`P::ALL[i]` is the entry `PARAMS[i]`).
-    pub const ALL: [Self; 22] = [
+    pub const ALL: [Self; 26] = [
         Self::Bandwidth,
         Self::Bandpass,
         Self::NSubbands,
@@ -525,6 +568,10 @@ impl P {
         Self::SampleTimeS,
         Self::UvStep,
         Self::AutoTerms,
+        Self::NetBi20UkSqrtS,
+        Self::ObservingTimeS,
+        Self::NetHiUkSqrtS,
+        Self::ImagerFwhmDeg,
     ];
 
     /// The parameter's registry entry.
@@ -679,7 +726,8 @@ mod tests {
         assert_eq!(PARAMS[P::NHorns as usize].name, "n_horns");
         assert_eq!(PARAMS[P::SampleTimeS as usize].name, "sample_time_s");
         assert_eq!(PARAMS[P::AutoTerms as usize].name, "auto_terms");
-        assert_eq!(PARAMS.len(), P::AutoTerms as usize + 1);
+        assert_eq!(PARAMS[P::ImagerFwhmDeg as usize].name, "imager_fwhm_deg");
+        assert_eq!(PARAMS.len(), P::ImagerFwhmDeg as usize + 1);
         for (i, p) in P::ALL.iter().enumerate() {
             assert_eq!(*p as usize, i);
         }

@@ -164,6 +164,16 @@ impl McConfig {
         self.validate_cost()
     }
 
+    /// [`Self::validate`] for an exact evaluation, whose cost does not depend on `n_maps`.
+    pub fn validate_exact(&self) -> Result<(), SimError> {
+        Self {
+            n_maps: 1,
+            ..self.clone()
+        }
+        .validate()?;
+        self.validate_exact_cost()
+    }
+
     fn validate_array(&self) -> Result<(), SimError> {
         let side = self.side();
         if side < 2 || side * side != self.n_horns {

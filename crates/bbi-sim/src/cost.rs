@@ -71,31 +71,51 @@ impl McConfig {
         }
     }
 
+    /// The estimated memory and time of an exact evaluation (`n_maps` unused): the MC's
+    /// setup, plus the operator from the node visibilities to the broadband rows
+    /// (6 N_≠ rows × 3 Stokes × targets, complex), and its application to every kernel
+    /// sample grouped by mode.
+    pub fn exact_cost(&self) -> Cost {
+        let setup = Self {
+            n_maps: 0,
+            ..self.clone()
+        }
+        .cost();
+        let side = self.side() as f64;
+        let n_classes = ((2.0 * side - 1.0).powi(2) - 1.0) / 2.0;
+        let rows = 6.0 * n_classes;
+        let targets = (n_classes + 1.0) * self.n_freq as f64;
+        let n_delta = 2.0 * self.n_phases as f64 - 1.0;
+        let n_z = 3.0 * (n_classes + 1.0) * n_delta;
+        let bytes = setup.bytes
+            + 8.0 * rows * (setup.n_samples + n_z + 6.0 * targets)
+            + 16.0 * setup.sky_entries;
+        let flops = 2.0 * rows * setup.n_samples * 6.0 * n_classes
+            + 4.0 * rows * 3.0 * targets * n_delta
+            + 4.0 * rows * 3.0 * setup.sky_entries;
+        Cost {
+            bytes,
+            core_seconds: setup.core_seconds + flops * 1e-9,
+            ..setup
+        }
+    }
+
     /// Refuses a configuration whose run would need more than [`MAX_RUN_BYTES`] or
     /// [`MAX_RUN_CORE_SECONDS`], naming what drives the cost.
     pub(crate) fn validate_cost(&self) -> Result<(), SimError> {
         let cost = self.cost();
-        let (parameter, driver) = self.cost_driver(&cost);
-        // NaN counts as over the limit: `within` is false for it.
-        let within = |value: f64, limit: f64| value <= limit;
-        let limit = if !within(cost.bytes, MAX_RUN_BYTES) {
-            format!(
-                "about {} of memory (limit {})",
-                human_bytes(cost.bytes),
-                human_bytes(MAX_RUN_BYTES)
-            )
-        } else if !within(cost.core_seconds, MAX_RUN_CORE_SECONDS) {
-            format!(
-                "about {} of CPU time (limit {})",
-                human_seconds(cost.core_seconds),
-                human_seconds(MAX_RUN_CORE_SECONDS)
-            )
-        } else {
-            return Ok(());
-        };
-        Err(SimError::TooLarge {
-            parameter,
-            what: format!("needs {limit}, mostly for {driver}"),
+        check_cost(&cost, || self.cost_driver(&cost))
+    }
+
+    /// [`Self::validate_cost`] for an exact evaluation.
+    pub(crate) fn validate_exact_cost(&self) -> Result<(), SimError> {
+        let cost = self.exact_cost();
+        check_cost(&cost, || {
+            let what = format!(
+                "the exact operator of {:.3e} unknowns (n_horns = {})",
+                cost.n_unknowns, self.n_horns
+            );
+            ("n_horns", what)
         })
     }
 
@@ -127,6 +147,32 @@ impl McConfig {
             )
         }
     }
+}
+
+/// Refuses `cost` beyond the limits; `driver` names the parameter and what it makes large.
+fn check_cost(cost: &Cost, driver: impl FnOnce() -> (&'static str, String)) -> Result<(), SimError> {
+    // NaN counts as over the limit: `within` is false for it.
+    let within = |value: f64, limit: f64| value <= limit;
+    let limit = if !within(cost.bytes, MAX_RUN_BYTES) {
+        format!(
+            "about {} of memory (limit {})",
+            human_bytes(cost.bytes),
+            human_bytes(MAX_RUN_BYTES)
+        )
+    } else if !within(cost.core_seconds, MAX_RUN_CORE_SECONDS) {
+        format!(
+            "about {} of CPU time (limit {})",
+            human_seconds(cost.core_seconds),
+            human_seconds(MAX_RUN_CORE_SECONDS)
+        )
+    } else {
+        return Ok(());
+    };
+    let (parameter, driver) = driver();
+    Err(SimError::TooLarge {
+        parameter,
+        what: format!("needs {limit}, mostly for {driver}"),
+    })
 }
 
 /// Bytes with a binary unit: `512 B`, `3.2 GiB`, `1.5e6 TiB`.

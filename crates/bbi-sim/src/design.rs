@@ -200,6 +200,11 @@ impl Solver {
     }
 
     /// Least-squares solutions for every column of `samples` (N_d × n_maps).
+    /// The pseudo-inverse (AᵀA)⁻¹Aᵀ = R⁻¹Qᵀ (unknowns × N_d).
+    pub fn pinv(&self) -> &DMatrix<f64> {
+        &self.pinv
+    }
+
     pub fn solve(&self, samples: &DMatrix<f64>) -> DMatrix<f64> {
         &self.pinv * samples
     }

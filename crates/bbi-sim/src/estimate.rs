@@ -71,25 +71,8 @@ fn ratio(num: f64, den: f64) -> f64 {
 }
 
 impl Estimates<'_> {
-    /// σ_s² × the noise variance of Re + Im of a visibility combination Σ_s a_s V_s
-    /// (a over Stokes I, Q, U) of class `c`.
     fn noise_power(&self, c: usize, coeff: [f64; 3]) -> f64 {
-        if self.noise_sigma == 0.0 {
-            return 0.0;
-        }
-        let part = |re_im: usize| {
-            let combination: Vec<(usize, f64)> = (0..3)
-                .filter(|&s| coeff[s] != 0.0)
-                .flat_map(|s| {
-                    self.layout
-                        .broadband_columns(c, 2 * s + re_im)
-                        .into_iter()
-                        .map(move |col| (col, coeff[s]))
-                })
-                .collect();
-            self.solver.variance_of(&combination)
-        };
-        self.noise_sigma * self.noise_sigma * (part(0) + part(1))
+        noise_power(self.layout, self.solver, self.noise_sigma, c, coeff)
     }
 
     /// Per class: Ĉ = (⟨|V̂|²⟩_maps − N)/W_β, W_β = E|V|²/C(ℓ_β), for TT, EE, BB.
@@ -180,13 +163,8 @@ impl Estimates<'_> {
             Reconstruction::Full => "full",
         };
         let mut spectra = Vec::new();
-        let mut start = 0;
-        while start < self.classes.len() {
-            let norm2 = |c: &BaselineClass| c.step[0] * c.step[0] + c.step[1] * c.step[1];
-            let len = self.classes[start..]
-                .iter()
-                .take_while(|c| norm2(c) == norm2(&self.classes[start]))
-                .count();
+        for bin in bin_ranges(self.classes) {
+            let (start, len) = (bin.start, bin.len());
             for (s, spectrum) in ["TT", "EE", "BB"].into_iter().enumerate() {
                 let bin: Vec<ClassEstimate> = per_class[start..start + len]
                     .iter()
@@ -210,7 +188,6 @@ impl Estimates<'_> {
                     n_classes: len,
                 });
             }
-            start += len;
         }
         spectra
     }
@@ -254,6 +231,49 @@ impl Estimates<'_> {
             0.0
         }
     }
+}
+
+/// The ℓ bins: one per run of classes of equal |u| (the classes are sorted by |u|).
+pub(crate) fn bin_ranges(classes: &[BaselineClass]) -> Vec<std::ops::Range<usize>> {
+    let norm2 = |c: &BaselineClass| c.step[0] * c.step[0] + c.step[1] * c.step[1];
+    let mut bins = Vec::new();
+    let mut start = 0;
+    while start < classes.len() {
+        let len = classes[start..]
+            .iter()
+            .take_while(|c| norm2(c) == norm2(&classes[start]))
+            .count();
+        bins.push(start..start + len);
+        start += len;
+    }
+    bins
+}
+
+/// σ_s² × the noise variance of Re + Im of a broadband visibility combination Σ_s a_s V_s
+/// (a over Stokes I, Q, U) of class `c`, from the diagonal blocks of (AᵀA)⁻¹.
+pub(crate) fn noise_power(
+    layout: &Layout,
+    solver: &Solver,
+    noise_sigma: f64,
+    c: usize,
+    coeff: [f64; 3],
+) -> f64 {
+    if noise_sigma == 0.0 {
+        return 0.0;
+    }
+    let part = |re_im: usize| {
+        let combination: Vec<(usize, f64)> = (0..3)
+            .filter(|&s| coeff[s] != 0.0)
+            .flat_map(|s| {
+                layout
+                    .broadband_columns(c, 2 * s + re_im)
+                    .into_iter()
+                    .map(move |col| (col, coeff[s]))
+            })
+            .collect();
+        solver.variance_of(&combination)
+    };
+    noise_sigma * noise_sigma * (part(0) + part(1))
 }
 
 /// The noise-free CMB-sky reconstruction [map][class]: intensity + polarization parts.

@@ -18,6 +18,7 @@ mod config;
 mod cost;
 mod design;
 mod estimate;
+mod exact;
 mod params;
 mod phases;
 mod pipeline;
@@ -32,6 +33,7 @@ pub use config::{
 };
 pub use cost::{Cost, MAX_RUN_BYTES, MAX_RUN_CORE_SECONDS, human_bytes, human_seconds};
 pub use design::MAX_CONDITION_NUMBER;
+pub use exact::{ExactBin, ExactResult, ExactSummary, Sensitivity, exact};
 pub use params::{bandpass, instrument, kernel_model};
 pub use pipeline::{Pipeline, run};
 pub use samples::MapSamples;

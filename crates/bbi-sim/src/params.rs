@@ -3,11 +3,14 @@
 
 use bbi_physics::{Bandpass, Beam, Instrument, KernelModel, PhaseLaw, PhysicsError};
 use bbi_results::{
-    BandShape, KernelKind, P, ParamSet, ReconstructionChoice, ShifterLaw,
+    BandShape, EXACT_BIN_COLUMNS, EXACT_SCALARS, KernelKind, P, ParamSet, ReconstructionChoice,
+    ShifterLaw,
     schema::{McScalar, col},
 };
 
-use crate::{McConfig, McResult, McSummary, Reconstruction, SampleCount, SimError};
+use crate::{
+    ExactBin, ExactResult, ExactSummary, McConfig, McResult, McSummary, Reconstruction, SampleCount, Sensitivity, SimError,
+};
 
 /// The analytic band of `bandwidth` and `bandpass`.
 pub fn bandpass(p: &ParamSet) -> Result<Bandpass, PhysicsError> {
@@ -73,6 +76,100 @@ impl McConfig {
     }
 }
 
+impl Sensitivity {
+    /// The sensitivity model of a parameter set.
+    pub fn from_params(p: &ParamSet) -> Self {
+        Self {
+            net_bi_20_uk_sqrt_s: p.f(P::NetBi20UkSqrtS),
+            observing_time_s: p.f(P::ObservingTimeS),
+            net_hi_uk_sqrt_s: p.f(P::NetHiUkSqrtS),
+            imager_fwhm_deg: p.f(P::ImagerFwhmDeg),
+        }
+    }
+}
+
+impl Default for Sensitivity {
+    /// The registry defaults.
+    fn default() -> Self {
+        Self::from_params(&ParamSet::defaults())
+    }
+}
+
+impl ExactSummary {
+    /// The scalars in the order of [`EXACT_SCALARS`].
+    pub fn values(&self) -> [f64; EXACT_SCALARS.len()] {
+        [
+            self.leakage,
+            self.eb_leakage,
+            self.eb_leakage_reconstruction,
+            self.condition_number,
+            self.n_unknowns as f64,
+            self.n_samples as f64,
+            self.noise_penalty_i,
+            self.noise_penalty_pol,
+            self.noise_penalty_i_broadband,
+            self.bias_tt,
+            self.bias_ee,
+            self.bias_bb,
+            self.vis_rel_err_i,
+            self.vis_rel_err_pol,
+            self.pol_power_bias,
+            self.r_spurious,
+            self.sigma_r,
+        ]
+    }
+}
+
+impl ExactBin {
+    /// The values in the order of [`EXACT_BIN_COLUMNS`].
+    pub fn values(&self) -> [f64; EXACT_BIN_COLUMNS.len()] {
+        [
+            self.ell,
+            self.delta_ell,
+            self.n_classes as f64,
+            self.n_eq,
+            self.kappa1,
+            self.cl_true_tt,
+            self.cl_true_ee,
+            self.cl_true_bb,
+            self.cl_true_te,
+            self.cl_rec_tt,
+            self.cl_rec_ee,
+            self.cl_rec_bb,
+            self.cl_rec_te,
+            self.noise_tt,
+            self.noise_ee,
+            self.noise_bb,
+            self.tensor_bb_r1,
+            self.lensing_bb,
+            self.delta_cl_bi_bb,
+            self.delta_cl_bi_noise_bb,
+            self.heterodyne_ratio,
+            self.imager_ratio,
+        ]
+    }
+}
+
+impl ExactResult {
+    /// Refuses a result holding NaN or ±∞ in any scalar or bin value.
+    pub fn check_finite(&self) -> Result<(), SimError> {
+        let scalars = EXACT_SCALARS.iter().zip(self.summary.values());
+        let bins = self
+            .bins
+            .iter()
+            .flat_map(|b| EXACT_BIN_COLUMNS.iter().zip(b.values()));
+        scalars
+            .chain(bins)
+            .find(|(_, v)| !v.is_finite())
+            .map_or(Ok(()), |(q, value)| {
+                Err(SimError::NonFinite {
+                    quantity: q.name,
+                    value,
+                })
+            })
+    }
+}
+
 impl McSummary {
     /// One scalar of the summary (a column of `points.parquet`).
     pub fn scalar(&self, s: McScalar) -> f64 {
@@ -110,5 +207,81 @@ impl McResult {
                 .or_else(|| non_finite(col::REL_ERR_EXPECTED, r.rel_err_expected))
         });
         summary.or(rows).map_or(Ok(()), Err)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{ExactBin, ExactSummary};
+
+    /// The declared output order matches the structs field by field: each value sits
+    /// under its declared name in the serialized struct.
+    fn assert_declared_order(json: &serde_json::Value, names: &[&str], values: &[f64]) {
+        let object = json.as_object().expect("an object");
+        assert_eq!(object.len() - usize::from(object.contains_key("elapsed_s")), names.len());
+        for (name, value) in names.iter().zip(values) {
+            assert_eq!(object[*name].as_f64(), Some(*value), "{name}");
+        }
+    }
+
+    #[test]
+    fn exact_values_follow_the_declared_columns() {
+        let mut counter = 0.0;
+        let mut next = || {
+            counter += 1.0;
+            counter
+        };
+        let summary = ExactSummary {
+            leakage: next(),
+            eb_leakage: next(),
+            eb_leakage_reconstruction: next(),
+            condition_number: next(),
+            n_unknowns: 5,
+            n_samples: 6,
+            noise_penalty_i: next(),
+            noise_penalty_pol: next(),
+            noise_penalty_i_broadband: next(),
+            bias_tt: next(),
+            bias_ee: next(),
+            bias_bb: next(),
+            vis_rel_err_i: next(),
+            vis_rel_err_pol: next(),
+            pol_power_bias: next(),
+            r_spurious: next(),
+            sigma_r: next(),
+            elapsed_s: 0.5,
+        };
+        let names: Vec<&str> = EXACT_SCALARS.iter().map(|q| q.name).collect();
+        let json = serde_json::to_value(summary).unwrap();
+        assert_declared_order(&json, &names, &summary.values());
+        let values: Vec<f64> = (0..EXACT_BIN_COLUMNS.len()).map(|i| i as f64 + 0.5).collect();
+        let v = |i: usize| values[i];
+        let bin = ExactBin {
+            ell: v(0),
+            delta_ell: v(1),
+            n_classes: 2,
+            n_eq: v(3),
+            kappa1: v(4),
+            cl_true_tt: v(5),
+            cl_true_ee: v(6),
+            cl_true_bb: v(7),
+            cl_true_te: v(8),
+            cl_rec_tt: v(9),
+            cl_rec_ee: v(10),
+            cl_rec_bb: v(11),
+            cl_rec_te: v(12),
+            noise_tt: v(13),
+            noise_ee: v(14),
+            noise_bb: v(15),
+            tensor_bb_r1: v(16),
+            lensing_bb: v(17),
+            delta_cl_bi_bb: v(18),
+            delta_cl_bi_noise_bb: v(19),
+            heterodyne_ratio: v(20),
+            imager_ratio: v(21),
+        };
+        let names: Vec<&str> = EXACT_BIN_COLUMNS.iter().map(|q| q.name).collect();
+        assert_declared_order(&serde_json::to_value(bin).unwrap(), &names, &bin.values());
     }
 }

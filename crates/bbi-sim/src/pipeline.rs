@@ -46,19 +46,19 @@ fn stream_rng(seed: u64, stream: Stream, index: u64) -> StdRng {
 /// each stage method is pure given the map index (what the benchmark times).
 #[derive(Debug, Clone)]
 pub struct Pipeline {
-    config: McConfig,
-    kind: Reconstruction,
-    classes: Vec<BaselineClass>,
-    nodes: Vec<FreqNode>,
-    layout: Layout,
-    seq: PhaseSequence,
-    phi0: f64,
-    band_factor: Vec<f64>,
-    solver: Solver,
-    engine: UvEngine,
-    sampler: Sampler,
-    spectrum: Spectrum,
-    noise_sigma: f64,
+    pub(crate) config: McConfig,
+    pub(crate) kind: Reconstruction,
+    pub(crate) classes: Vec<BaselineClass>,
+    pub(crate) nodes: Vec<FreqNode>,
+    pub(crate) layout: Layout,
+    pub(crate) seq: PhaseSequence,
+    pub(crate) phi0: f64,
+    pub(crate) band_factor: Vec<f64>,
+    pub(crate) solver: Solver,
+    pub(crate) engine: UvEngine,
+    pub(crate) sampler: Sampler,
+    pub(crate) spectrum: Spectrum,
+    pub(crate) noise_sigma: f64,
 }
 
 impl Pipeline {
@@ -278,7 +278,7 @@ impl Pipeline {
 
 /// The input spectrum (a CAMB file or the built-in one), refused when it stops before
 /// `ell_reach`.
-fn input_spectrum(config: &McConfig, ell_reach: f64) -> Result<Spectrum, SimError> {
+pub(crate) fn input_spectrum(config: &McConfig, ell_reach: f64) -> Result<Spectrum, SimError> {
     let (spectrum, source) = match &config.cl_file {
         Some(path) => (Spectrum::from_camb_file(path)?, path.display().to_string()),
         None => (

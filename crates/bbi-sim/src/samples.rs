@@ -69,46 +69,20 @@ impl Sampler {
     }
 
     /// Noise-free samples of one map for the phase sequence `seq`.
-    ///
-    /// Per term (weight c, differences δ1..δ4 of ∥∥, ⊥⊥, ∥⊥, ⊥∥) the cross signal is
-    /// c·Re[Y_{I+Q}(δ1) + Y_{I−Q}(δ2) + Y_U(δ3) + Y_U(δ4)] (2Re Σ_p e^{iD_p}V_p with
-    /// V_∥∥ = (V_I+V_Q)/2, ..., V_V = 0). Auto terms: N_h Σ_f w_f V_I(0) plus
-    /// Σ_i Re[e^{iψ_i f(x)} V_U(0)] per horn.
     pub fn samples(&self, seq: &PhaseSequence, vis: &Visibilities) -> MapSamples {
-        let table = |s: usize| -> Vec<Vec<f64>> {
-            (0..self.n_classes)
-                .map(|c| self.band_integrals(vis, c, s))
-                .collect()
-        };
-        let (yi, yq, yu) = (table(0), table(1), table(2));
+        let tables: Vec<[Vec<f64>; 3]> = (0..self.n_points())
+            .map(|p| [0, 1, 2].map(|s| self.band_integrals(vis, p, s)))
+            .collect();
         let off = self.max_delta;
-        let at = |y: &[f64], d: i32| y[(d + off) as usize];
-        let auto = self.auto.map(|(point, n_h)| {
-            let offset: f64 = vis.values[point * self.n_freq..(point + 1) * self.n_freq]
-                .iter()
-                .zip(&self.phasor[off as usize * self.n_freq..])
-                .map(|(v, p)| n_h * (p * v[0]).re) // δ = 0 phasors are the weights
-                .sum();
-            (offset, self.band_integrals(vis, point, 2))
-        });
         let n_d = seq.n_samples();
         let mut intensity = Vec::with_capacity(n_d);
         let mut polarization = Vec::with_capacity(n_d);
         for k in 0..n_d {
             let (mut si, mut sp) = (0.0, 0.0);
-            for t in seq.sample(k) {
-                let c = t.class as usize;
-                let [d1, d2, d3, d4] = t.delta;
-                si += t.weight * (at(&yi[c], d1) + at(&yi[c], d2));
-                sp +=
-                    t.weight * (at(&yq[c], d1) - at(&yq[c], d2) + at(&yu[c], d3) + at(&yu[c], d4));
-            }
-            if let Some((offset, yu0)) = &auto {
-                si += offset;
-                for t in seq.sample_auto(k) {
-                    sp += t.weight * at(yu0, t.delta);
-                }
-            }
+            self.for_each_coefficient(seq, k, |point, s, d, coeff| {
+                let y = coeff * tables[point][s][(d + off) as usize];
+                if s == 0 { si += y } else { sp += y }
+            });
             intensity.push(si);
             polarization.push(sp);
         }
@@ -116,5 +90,52 @@ impl Sampler {
             intensity,
             polarization,
         }
+    }
+
+    /// Calls `f(point, stokes, δ, c)` for every term c·Re Y_{point,stokes}(δ) of sample
+    /// `k`: the samples are linear in the band integrals Y, and this is that map (the
+    /// exact engine builds its operator from it).
+    ///
+    /// Per term (weight c, differences δ1..δ4 of ∥∥, ⊥⊥, ∥⊥, ⊥∥) the cross signal is
+    /// c·Re[Y_{I+Q}(δ1) + Y_{I−Q}(δ2) + Y_U(δ3) + Y_U(δ4)] (2Re Σ_p e^{iD_p}V_p with
+    /// V_∥∥ = (V_I+V_Q)/2, ..., V_V = 0). Auto terms: N_h Σ_f w_f V_I(0) plus
+    /// Σ_i Re[e^{iψ_i f(x)} V_U(0)] per horn.
+    pub fn for_each_coefficient(
+        &self,
+        seq: &PhaseSequence,
+        k: usize,
+        mut f: impl FnMut(usize, usize, i32, f64),
+    ) {
+        for t in seq.sample(k) {
+            let c = t.class as usize;
+            let [d1, d2, d3, d4] = t.delta;
+            f(c, 0, d1, t.weight);
+            f(c, 0, d2, t.weight);
+            f(c, 1, d1, t.weight);
+            f(c, 1, d2, -t.weight);
+            f(c, 2, d3, t.weight);
+            f(c, 2, d4, t.weight);
+        }
+        if let Some((point, n_h)) = self.auto {
+            f(point, 0, 0, n_h); // δ = 0 phasors are the weights
+            for t in seq.sample_auto(k) {
+                f(point, 2, t.delta, t.weight);
+            }
+        }
+    }
+
+    /// The phasor w_f e^{iφ0 δ f(x_f)} of difference δ at node `node`.
+    pub fn phasor(&self, delta: i32, node: usize) -> Complex64 {
+        self.phasor[(delta + self.max_delta) as usize * self.n_freq + node]
+    }
+
+    /// The largest phase difference N_φ − 1.
+    pub fn max_delta(&self) -> i32 {
+        self.max_delta
+    }
+
+    /// Number of baseline points: the classes, plus the zero baseline with auto terms.
+    pub fn n_points(&self) -> usize {
+        self.n_classes + usize::from(self.auto.is_some())
     }
 }

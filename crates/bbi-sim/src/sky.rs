@@ -54,6 +54,7 @@ struct Mode {
     b: f64,
     cos2: f64,
     sin2: f64,
+    ell: f64,
 }
 
 /// Kernel samples of one target (a baseline point at one frequency node): entries
@@ -75,6 +76,41 @@ pub struct ExpectedPower {
     pub ee: f64,
     /// E|V_B|² with V_B = −sin2φ_u V_Q + cos2φ_u V_U.
     pub bb: f64,
+    /// Σ_j β̃_j² δ² = ∫|β̃|² d²w in sr² (the same for any spectrum): E|V|² = C·kernel for a
+    /// flat spectrum, so E|V|²/kernel is the kernel-smeared spectrum.
+    pub kernel: f64,
+}
+
+/// The sky covariance of one grid mode (amplitudes already × δ, in μK²·(uv units)² δ²):
+/// E|T|², E|E|², E|B|², E[T Ē], the mode's rotation angle (cos 2φ_w, sin 2φ_w) and its ℓ.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModeMoments {
+    /// E|T̃|² δ².
+    pub tt: f64,
+    /// E|Ẽ|² δ².
+    pub ee: f64,
+    /// E|B̃|² δ².
+    pub bb: f64,
+    /// E[T̃ Ẽ*] δ².
+    pub te: f64,
+    /// cos 2φ_w.
+    pub cos2: f64,
+    /// sin 2φ_w.
+    pub sin2: f64,
+    /// ℓ = 2π|w|.
+    pub ell: f64,
+}
+
+/// One kernel sample seen from its mode: target index (point · n_freq + node), kernel
+/// value, and whether the target sees the mode's mirror S̃(−w) = S̃*(w).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ModeEntry {
+    /// Target (point, node) index.
+    pub target: u32,
+    /// Ã_x(x u − w).
+    pub kernel: f64,
+    /// The target sees S̃*(w).
+    pub mirrored: bool,
 }
 
 /// One sky realization: (T̃, Q̃, Ũ)·δ on every drawn grid mode, in μK·(uv units).
@@ -208,6 +244,55 @@ impl UvEngine {
         self.expected[p]
     }
 
+    /// The covariance of every grid mode, in mode order.
+    pub fn mode_moments(&self) -> Vec<ModeMoments> {
+        self.modes
+            .iter()
+            .map(|m| ModeMoments {
+                tt: m.t * m.t,
+                ee: m.e1 * m.e1 + m.e2 * m.e2,
+                bb: m.b * m.b,
+                te: m.t * m.e1,
+                cos2: m.cos2,
+                sin2: m.sin2,
+                ell: m.ell,
+            })
+            .collect()
+    }
+
+    /// Every kernel sample grouped by mode: `(starts, entries)` with mode j's samples at
+    /// `entries[starts[j]..starts[j + 1]]` (a counting sort of the target-major layout).
+    pub fn entries_by_mode(&self) -> (Vec<usize>, Vec<ModeEntry>) {
+        let mut starts = vec![0usize; self.modes.len() + 1];
+        for &m in &self.entry_mode {
+            starts[m as usize + 1] += 1;
+        }
+        for j in 0..self.modes.len() {
+            starts[j + 1] += starts[j];
+        }
+        let mut next = starts.clone();
+        let mut entries = vec![
+            ModeEntry {
+                target: 0,
+                kernel: 0.0,
+                mirrored: false
+            };
+            self.entry_mode.len()
+        ];
+        for (t, target) in self.targets.iter().enumerate() {
+            for e in target.start..target.end {
+                let slot = &mut next[self.entry_mode[e] as usize];
+                entries[*slot] = ModeEntry {
+                    target: t as u32,
+                    kernel: self.entry_kernel[e],
+                    mirrored: e >= target.split,
+                };
+                *slot += 1;
+            }
+        }
+        (starts, entries)
+    }
+
     /// Draws one Gaussian realization of every mode (6 standard normals per mode).
     pub fn draw_sky(&self, rng: &mut StdRng, polarized: bool) -> Sky {
         let modes = self
@@ -275,6 +360,7 @@ impl Mode {
             b: cl.bb.sqrt() * step,
             cos2: (2.0 * phi).cos(),
             sin2: (2.0 * phi).sin(),
+            ell: 2.0 * PI * wx.hypot(wy),
         }
     }
 }
@@ -303,6 +389,7 @@ fn expected_power(
         let weight = kernel * kernel * step * step;
         let delta = 2.0 * (wy.atan2(wx) - phi_u);
         let (c2, s2) = (delta.cos().powi(2), delta.sin().powi(2));
+        out.kernel += weight;
         out.tt += weight * cl.tt;
         out.ee += weight * (cl.ee * c2 + cl.bb * s2);
         out.bb += weight * (cl.bb * c2 + cl.ee * s2);

@@ -1,0 +1,167 @@
+//! From per-class exact moments to ℓ bins, the summary scalars, and what the spurious
+//! B modes and the noise cost in r.
+
+use bbi_physics::{Beam, SensitivityInputs};
+
+use crate::estimate::{bin_ranges, noise_power};
+use crate::exact::moments::{ClassMoments, Parts};
+use crate::exact::noise::Penalties;
+use crate::exact::{ExactBin, ExactResult, ExactSummary, Sensitivity};
+use crate::pipeline::Pipeline;
+use crate::SimError;
+
+/// 0/0 = 0 (e.g. the polarization of an unpolarized reconstruction).
+fn ratio(num: f64, den: f64) -> f64 {
+    if den > 0.0 { num / den } else { 0.0 }
+}
+
+pub(crate) fn evaluate(
+    pipeline: &Pipeline,
+    moments: &[ClassMoments],
+    penalties: Penalties,
+    sensitivity: &Sensitivity,
+) -> Result<ExactResult, SimError> {
+    let beam = Beam::from_fwhm_deg(
+        pipeline.config.fwhm_deg,
+        pipeline.config.beam_frequency_scaling,
+    )?;
+    let bins = ell_bins(pipeline, moments, &beam, sensitivity)?;
+    let sum = |f: &dyn Fn(&ClassMoments) -> f64| moments.iter().map(f).sum::<f64>();
+    let bias = |f: &dyn Fn(&ExactBin) -> (f64, f64)| {
+        let errs: Vec<f64> = bins
+            .iter()
+            .map(f)
+            .filter(|(_, t)| *t > 0.0)
+            .map(|(r, t)| (r / t - 1.0).abs())
+            .collect();
+        ratio(errs.iter().sum(), errs.len() as f64)
+    };
+    let pol = |p: &[Parts; 3]| p[1].total() + p[2].total();
+    let template: Vec<f64> = bins.iter().map(|b| b.tensor_bb_r1).collect();
+    let spurious: Vec<f64> = bins.iter().map(|b| b.cl_rec_bb - b.cl_true_bb).collect();
+    let delta_cl: Vec<f64> = bins.iter().map(|b| b.delta_cl_bi_bb).collect();
+    let summary = ExactSummary {
+        leakage: ratio(
+            sum(&|m| m.rec[1].tt() + m.rec[2].tt()),
+            sum(&|m| m.truth[0].tt()),
+        )
+        .sqrt(),
+        eb_leakage: ratio(sum(&|m| m.rec[2].ee()), sum(&|m| m.truth[1].ee())),
+        eb_leakage_reconstruction: ratio(sum(&|m| m.err[2].ee()), sum(&|m| m.truth[1].ee())),
+        condition_number: pipeline.condition_number(),
+        n_unknowns: pipeline.n_unknowns(),
+        n_samples: pipeline.n_samples(),
+        noise_penalty_i: penalties.i,
+        noise_penalty_pol: penalties.pol,
+        noise_penalty_i_broadband: penalties.i_broadband,
+        bias_tt: bias(&|b| (b.cl_rec_tt, b.cl_true_tt)),
+        bias_ee: bias(&|b| (b.cl_rec_ee, b.cl_true_ee)),
+        bias_bb: bias(&|b| (b.cl_rec_bb, b.cl_true_bb)),
+        vis_rel_err_i: ratio(sum(&|m| m.err[0].total()), sum(&|m| m.truth[0].total())).sqrt(),
+        vis_rel_err_pol: ratio(sum(&|m| pol(&m.err)), sum(&|m| pol(&m.truth))).sqrt(),
+        pol_power_bias: ratio(sum(&|m| pol(&m.rec)), sum(&|m| pol(&m.truth))),
+        r_spurious: bbi_physics::r_spurious(&template, &spurious, &delta_cl)?,
+        sigma_r: bbi_physics::sigma_r(&template, &delta_cl)?,
+        elapsed_s: 0.0,
+    };
+    Ok(ExactResult { summary, bins })
+}
+
+/// One bin per run of classes of equal |u|: band powers E|V|²/∫|β̃|² averaged over its
+/// classes, and its r-relevant quantities.
+fn ell_bins(
+    pipeline: &Pipeline,
+    moments: &[ClassMoments],
+    beam: &Beam,
+    sensitivity: &Sensitivity,
+) -> Result<Vec<ExactBin>, SimError> {
+    let classes = &pipeline.classes;
+    let ranges = bin_ranges(classes);
+    let ells: Vec<f64> = ranges.iter().map(|r| classes[r.start].ell()).collect();
+    let widths = bbi_physics::bin_widths(&ells)?;
+    let bandpass = &pipeline.config.bandpass;
+    let n_horns = pipeline.config.n_horns as f64;
+    ranges
+        .iter()
+        .zip(ells.iter().zip(&widths))
+        .map(|(range, (&ell, &delta_ell))| {
+            let n = range.len() as f64;
+            let mean = |f: &dyn Fn(usize) -> f64| range.clone().map(f).sum::<f64>() / n;
+            let kernel = |c: usize| pipeline.engine.expected_power(c).kernel;
+            let power = |c: usize, f: &dyn Fn(&ClassMoments) -> f64| f(&moments[c]) / kernel(c);
+            let noise = |coeff: &dyn Fn(usize) -> [f64; 3]| {
+                mean(&|c| {
+                    noise_power(&pipeline.layout, &pipeline.solver, pipeline.noise_sigma, c, coeff(c))
+                        / kernel(c)
+                })
+            };
+            let angle = |c: usize| (2.0 * classes[c].angle()).sin_cos();
+            let kappa1 = bbi_physics::kappa1(beam, bandpass, ell)?;
+            let n_eq = mean(&|c| classes[c].n_eq() as f64);
+            let lensing_bb = mean(&|c| power(c, &|m| m.lensing_bb));
+            let mut bin = ExactBin {
+                ell,
+                delta_ell,
+                n_classes: range.len(),
+                n_eq,
+                kappa1,
+                cl_true_tt: mean(&|c| power(c, &|m| m.truth[0].total())),
+                cl_true_ee: mean(&|c| power(c, &|m| m.truth[1].total())),
+                cl_true_bb: mean(&|c| power(c, &|m| m.truth[2].total())),
+                cl_true_te: mean(&|c| power(c, &|m| m.truth_te.total())),
+                cl_rec_tt: mean(&|c| power(c, &|m| m.rec[0].total())),
+                cl_rec_ee: mean(&|c| power(c, &|m| m.rec[1].total())),
+                cl_rec_bb: mean(&|c| power(c, &|m| m.rec[2].total())),
+                cl_rec_te: mean(&|c| power(c, &|m| m.rec_te.total())),
+                noise_tt: noise(&|_| [1.0, 0.0, 0.0]),
+                noise_ee: noise(&|c| {
+                    let (s2, c2) = angle(c);
+                    [0.0, c2, s2]
+                }),
+                noise_bb: noise(&|c| {
+                    let (s2, c2) = angle(c);
+                    [0.0, -s2, c2]
+                }),
+                tensor_bb_r1: mean(&|c| power(c, &|m| m.tensor_bb)),
+                lensing_bb,
+                delta_cl_bi_bb: 0.0,
+                delta_cl_bi_noise_bb: 0.0,
+                heterodyne_ratio: 0.0,
+                imager_ratio: 0.0,
+            };
+            sensitivity.apply(&mut bin, beam, bandpass.bandwidth(), n_horns);
+            Ok(bin)
+        })
+        .collect()
+}
+
+impl Sensitivity {
+    /// ΔC_ℓ^BI of BB with the lensing BB as signal variance (eq. sensfinal, NET² of the
+    /// band = NET²_20% · 0.20/b), and the heterodyne and imager ratios (§4.3).
+    fn apply(&self, bin: &mut ExactBin, beam: &Beam, bandwidth: f64, n_horns: f64) {
+        let inputs = SensitivityInputs {
+            ell: bin.ell,
+            delta_ell: bin.delta_ell,
+            c_ell_k2: bin.lensing_bb,
+            net_20_k_sqrt_s: self.net_bi_20_uk_sqrt_s,
+            time_s: self.observing_time_s,
+            n_horns,
+            n_eq: bin.n_eq,
+        };
+        let k_sp = bbi_physics::smearing_penalty(bin.kappa1);
+        let net_bi = self.net_bi_20_uk_sqrt_s * (0.20 / bandwidth).sqrt();
+        let sigma = self.imager_fwhm_deg.to_radians() / (8.0 * 2f64.ln()).sqrt();
+        let b_ell = (-0.5 * bin.ell * (bin.ell + 1.0) * sigma * sigma).exp();
+        // Same homogeneous formula in μK² and μK√s as in K² and K√s.
+        bin.delta_cl_bi_bb = bbi_physics::delta_cl_bi(&inputs, beam, bandwidth, bin.kappa1);
+        let noise_only = SensitivityInputs {
+            c_ell_k2: 0.0,
+            ..inputs
+        };
+        bin.delta_cl_bi_noise_bb =
+            bbi_physics::delta_cl_bi(&noise_only, beam, bandwidth, bin.kappa1);
+        bin.heterodyne_ratio =
+            bbi_physics::heterodyne_ratio(bin.n_eq, n_horns, self.net_hi_uk_sqrt_s, net_bi, k_sp);
+        bin.imager_ratio = bbi_physics::imager_ratio(bin.n_eq, n_horns, b_ell, k_sp);
+    }
+}

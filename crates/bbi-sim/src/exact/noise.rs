@@ -1,0 +1,91 @@
+//! What a reconstruction does to the noise: diag (AᵀA)⁻¹ of the design matrix against the
+//! monochromatic matrix built from the same phase sequence and samples.
+
+use nalgebra::DMatrix;
+
+use crate::design::{Layout, Solver};
+use crate::pipeline::Pipeline;
+use crate::Reconstruction;
+
+/// Noise penalties (variance ratios) of one configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Penalties {
+    /// Mean diag over the I unknowns (sub-band partial sums for the extended matrix).
+    pub(crate) i: f64,
+    /// Mean diag over the Q, U unknowns.
+    pub(crate) pol: f64,
+    /// Variance of the recombined broadband V̂_I (Re + Im).
+    pub(crate) i_broadband: f64,
+}
+
+/// Component indices (Re, Im) of I and of Q, U in a class's broadband columns.
+const I_COMPONENTS: [usize; 2] = [0, 1];
+const POL_COMPONENTS: [usize; 4] = [2, 3, 4, 5];
+
+pub(crate) fn penalties(pipeline: &Pipeline) -> Penalties {
+    let layout = &pipeline.layout;
+    let n = pipeline.classes.len();
+    let own = |components: &[usize]| {
+        mean_variance(n, components, |c, e| {
+            layout
+                .broadband_columns(c, e)
+                .into_iter()
+                .map(|col| pipeline.solver.variance_of(&[(col, 1.0)]))
+                .collect()
+        })
+    };
+    let broadband = |solver: &Solver, layout: &Layout| {
+        mean_variance(n, &I_COMPONENTS, |c, e| {
+            let cols: Vec<(usize, f64)> = layout
+                .broadband_columns(c, e)
+                .into_iter()
+                .map(|col| (col, 1.0))
+                .collect();
+            vec![solver.variance_of(&cols)]
+        })
+    };
+    let (mono_i, mono_pol) = monochromatic_variances(pipeline);
+    Penalties {
+        i: own(&I_COMPONENTS) / mono_i,
+        pol: own(&POL_COMPONENTS) / mono_pol,
+        i_broadband: broadband(&pipeline.solver, layout) / mono_i,
+    }
+}
+
+/// Mean over classes and components of the variances `of(class, component)` lists.
+fn mean_variance(
+    n_classes: usize,
+    components: &[usize],
+    of: impl Fn(usize, usize) -> Vec<f64>,
+) -> f64 {
+    let of = &of;
+    let all: Vec<f64> = (0..n_classes)
+        .flat_map(|c| components.iter().flat_map(move |&e| of(c, e)))
+        .collect();
+    all.iter().sum::<f64>() / all.len() as f64
+}
+
+/// Mean diag (AᵀA)⁻¹ over the I and over the Q, U unknowns of the monochromatic matrix with
+/// the same samples, from a Cholesky factorization of its normal matrix (well conditioned:
+/// cond(A) ≈ 20 for uniform phases).
+fn monochromatic_variances(pipeline: &Pipeline) -> (f64, f64) {
+    let layout = Layout {
+        kind: Reconstruction::Monochromatic,
+        n_sub: 1,
+        ..pipeline.layout
+    };
+    let a = layout.design_matrix(&pipeline.seq, pipeline.phi0, &[1.0]);
+    let n = a.ncols();
+    let inverse = a
+        .tr_mul(&a)
+        .cholesky()
+        .map_or_else(|| DMatrix::from_element(n, n, f64::NAN), |c| c.inverse());
+    let classes = pipeline.classes.len();
+    let mean = |components: &[usize]| {
+        mean_variance(classes, components, |c, e| {
+            let col = layout.broadband_columns(c, e)[0];
+            vec![inverse[(col, col)]]
+        })
+    };
+    (mean(&I_COMPONENTS), mean(&POL_COMPONENTS))
+}

@@ -1,0 +1,111 @@
+//! The reconstruction as one linear operator from the visibilities at the band nodes to
+//! the band-integrated reconstructed visibilities of every class.
+//!
+//! Samples are linear in the band integrals Re Y_{p,s}(δ) = Re Σ_f w_f e^{iφ0 δ f(x_f)}
+//! V_{p,s}(x_f) (`Sampler::for_each_coefficient`), the unknowns are X̂ = (AᵀA)⁻¹AᵀS, and a
+//! broadband visibility is a sum of unknowns. Composing the three gives, for every output
+//! row r (class c, component Re/Im of I, Q, U), complex weights H[r; p, f, s] with
+//! row r = Re Σ_{p,f,s} H[r; p, f, s] V_{p,s}(x_f).
+
+use nalgebra::DMatrix;
+use num_complex::Complex64;
+
+use crate::pipeline::Pipeline;
+
+/// Output rows per class: Re, Im of V̂_I, V̂_Q, V̂_U.
+pub(crate) const ROWS_PER_CLASS: usize = 6;
+
+/// H, stored target-major as interleaved (re, im) reals: the weights of target
+/// t = p·n_freq + f and Stokes s on all rows are `[(t·3 + s)·n_rows..][..n_rows]`
+/// complex numbers, contiguous so that the per-mode sums are plain axpys; `conjugate`
+/// holds H̄ for the mirrored kernel samples.
+#[derive(Debug, Clone)]
+pub(crate) struct Operator {
+    pub(crate) n_rows: usize,
+    weights: Vec<f64>,
+    conjugate: Vec<f64>,
+}
+
+impl Operator {
+    pub(crate) fn new(pipeline: &Pipeline) -> Self {
+        let broadband = broadband_pinv(pipeline);
+        let on_integrals = on_band_integrals(pipeline, &broadband);
+        let complex = on_nodes(pipeline, &on_integrals);
+        let flat = |conj: bool| -> Vec<f64> {
+            complex
+                .iter()
+                .flat_map(|w| [w.re, if conj { -w.im } else { w.im }])
+                .collect()
+        };
+        Self {
+            n_rows: broadband.nrows(),
+            weights: flat(false),
+            conjugate: flat(true),
+        }
+    }
+
+    /// The weights of target `t` (all Stokes, all rows), conjugated if `mirrored`.
+    pub(crate) fn target(&self, t: usize, mirrored: bool) -> &[f64] {
+        let len = 6 * self.n_rows;
+        let all = if mirrored { &self.conjugate } else { &self.weights };
+        &all[t * len..(t + 1) * len]
+    }
+}
+
+/// Rows of (AᵀA)⁻¹Aᵀ summed into the broadband components: row 6c + e is component e of
+/// class c (n_rows × N_d).
+fn broadband_pinv(pipeline: &Pipeline) -> DMatrix<f64> {
+    let pinv = pipeline.solver.pinv();
+    let n_classes = pipeline.classes.len();
+    let mut out = DMatrix::zeros(ROWS_PER_CLASS * n_classes, pinv.ncols());
+    for c in 0..n_classes {
+        for e in 0..ROWS_PER_CLASS {
+            for col in pipeline.layout.broadband_columns(c, e) {
+                let mut row = out.row_mut(ROWS_PER_CLASS * c + e);
+                row += pinv.row(col);
+            }
+        }
+    }
+    out
+}
+
+/// G = P_b M: the rows on the band integrals Re Y_{p,s}(δ), column (p·3 + s)·n_δ + δ + D.
+fn on_band_integrals(pipeline: &Pipeline, broadband: &DMatrix<f64>) -> DMatrix<f64> {
+    let sampler = &pipeline.sampler;
+    let max_delta = sampler.max_delta();
+    let n_delta = 2 * max_delta as usize + 1;
+    let mut g = DMatrix::zeros(broadband.nrows(), sampler.n_points() * 3 * n_delta);
+    for k in 0..pipeline.seq.n_samples() {
+        let column = broadband.column(k);
+        sampler.for_each_coefficient(&pipeline.seq, k, |p, s, d, coeff| {
+            let z = (p * 3 + s) * n_delta + (d + max_delta) as usize;
+            g.column_mut(z).axpy(coeff, &column, 1.0);
+        });
+    }
+    g
+}
+
+/// H[r; p, f, s] = Σ_δ G[r; p, s, δ] w_f e^{iφ0 δ f(x_f)}.
+fn on_nodes(pipeline: &Pipeline, g: &DMatrix<f64>) -> Vec<Complex64> {
+    let sampler = &pipeline.sampler;
+    let (n_rows, n_freq) = (g.nrows(), pipeline.nodes.len());
+    let max_delta = sampler.max_delta();
+    let n_delta = 2 * max_delta as usize + 1;
+    let mut weights = vec![Complex64::default(); sampler.n_points() * n_freq * 3 * n_rows];
+    for p in 0..sampler.n_points() {
+        for f in 0..n_freq {
+            for s in 0..3 {
+                let t = p * n_freq + f;
+                let out = &mut weights[(t * 3 + s) * n_rows..][..n_rows];
+                for d in -max_delta..=max_delta {
+                    let phasor = sampler.phasor(d, f);
+                    let column = g.column((p * 3 + s) * n_delta + (d + max_delta) as usize);
+                    for (o, &gv) in out.iter_mut().zip(column.iter()) {
+                        *o += phasor * gv;
+                    }
+                }
+            }
+        }
+    }
+    weights
+}

@@ -1,0 +1,5 @@
+//! Integration tests of bbi-sim: the Monte-Carlo acceptance tests and the exact engine
+//! against the Monte-Carlo (one test binary).
+
+mod acceptance;
+mod exact;
