@@ -6,9 +6,15 @@ use std::path::Path;
 use crate::SimError;
 
 /// The default spectrum (WMAP-5 ΛCDM, lensed, tensors r = 0.1; CAMB `lensedtotCls`
-/// layout), made by `data/make_default_spectrum.py` and embedded so that nothing at run
-/// time needs the file or Python.
+/// layout), made by `data/make_spectra.py` and embedded so that nothing at run time
+/// needs the file or Python.
 const DEFAULT_SPECTRUM: &str = include_str!("../data/wmap5_lensedtotCls.dat");
+
+/// Unlensed tensor spectra of the default cosmology scaled to r = 1 (same script).
+const TENSOR_TEMPLATE_R1: &str = include_str!("../data/wmap5_tensCls_r1.dat");
+
+/// Lensed scalar spectra of the default cosmology, r = 0 (same script).
+const LENSING_TEMPLATE: &str = include_str!("../data/wmap5_lensedCls_r0.dat");
 
 /// Column layout of a CAMB `.dat` file (every spectrum column holds D_ℓ = ℓ(ℓ+1)C_ℓ/2π
 /// in μK²).
@@ -93,6 +99,21 @@ impl Spectrum {
     pub fn wmap5_default() -> Self {
         Self::from_camb_text(DEFAULT_SPECTRUM, CambLayout::Lensed)
             .expect("embedded default spectrum parses")
+    }
+
+    /// The embedded tensor template: unlensed tensor spectra of the default cosmology at
+    /// r = 1, with the tensor tilt of its r = 0.1 (so its tensor part is 0.1 × this).
+    /// The default stops its tensors at ℓ = 600; this template runs to ℓ = 2000.
+    pub fn tensor_template_r1() -> Self {
+        Self::from_camb_text(TENSOR_TEMPLATE_R1, CambLayout::Lensed)
+            .expect("embedded tensor template parses")
+    }
+
+    /// The embedded lensing template: lensed scalar spectra of the default cosmology with
+    /// r = 0, whose BB is the lensing B modes alone.
+    pub fn lensing_template() -> Self {
+        Self::from_camb_text(LENSING_TEMPLATE, CambLayout::Lensed)
+            .expect("embedded lensing template parses")
     }
 
     /// Reads a CAMB `.dat` file; the layout follows from its header or column count.
@@ -258,6 +279,87 @@ mod tests {
         assert!(c.ee / c.tt > 1e-4 && c.ee / c.tt < 1e-2);
         assert!(c.bb < c.ee && c.bb > 0.0);
         assert_eq!(s.cl(1.5), Cl::default());
+    }
+
+    /// D_ℓ^BB = ℓ(ℓ+1)C_ℓ^BB/2π in μK²; at integer ℓ it is the tabulated value.
+    fn d_bb(s: &Spectrum, ell: f64) -> f64 {
+        s.cl(ell).bb * ell * (ell + 1.0) / (2.0 * PI)
+    }
+
+    /// The integer ℓ in `range` where D_ℓ^BB is largest.
+    fn bb_peak(s: &Spectrum, range: std::ops::RangeInclusive<u32>) -> f64 {
+        range
+            .map(f64::from)
+            .max_by(|a, b| d_bb(s, *a).total_cmp(&d_bb(s, *b)))
+            .unwrap()
+    }
+
+    #[test]
+    fn default_bb_is_lensing_plus_a_tenth_of_the_tensor_template() {
+        let total = Spectrum::wmap5_default();
+        let lensing = Spectrum::lensing_template();
+        let tensor = Spectrum::tensor_template_r1();
+        for ell in (2..=2000).map(f64::from) {
+            let (t, l, r1) = (total.cl(ell).bb, lensing.cl(ell).bb, tensor.cl(ell).bb);
+            // CAMB's total is lensed scalars plus unlensed tensors, so the gap is not
+            // lensing of the tensors: with the default's own tensor settings it is the
+            // printed precision (< 1e-6). The template's tensors run to a higher ℓ and
+            // k than the default's, which stop at ℓ = 600 (CAMB's max_l_tensor); that
+            // moves them by up to 0.02% to ℓ = 100 and 12% at ℓ = 600, which is 1.4e-4
+            // and 6.5e-4 of the total BB.
+            let tolerance = if ell <= 100.0 { 2e-4 } else { 1e-3 };
+            if ell <= 600.0 {
+                let gap = (t - l - 0.1 * r1).abs() / t;
+                assert!(gap <= tolerance, "ℓ = {ell}: gap {gap:e}");
+            } else {
+                // No tensors in the default: its BB is the lensing BB to 7 digits, and
+                // the template's tail it lacks is up to 0.5% of it.
+                assert!((t - l).abs() <= 1e-6 * t, "ℓ = {ell}: {t} vs {l}");
+                assert!(0.1 * r1 > 1e-4 * t && 0.1 * r1 < 6e-3 * t, "ℓ = {ell}");
+            }
+        }
+    }
+
+    #[test]
+    fn tensor_template_peaks_near_ell_90_at_r_1() {
+        let s = Spectrum::tensor_template_r1();
+        assert_eq!(s.ell_max(), 2000.0);
+        assert!((2..=2000).map(f64::from).all(|ell| {
+            let c = s.cl(ell);
+            c.tt > 0.0 && c.ee > 0.0 && c.bb > 0.0
+        }));
+        // Recombination bump of D_ℓ^BB: 0.0709 μK² at ℓ = 88, 0.0699 μK² at ℓ = 80.
+        let peak = bb_peak(&s, 30..=300);
+        assert!((80.0..=95.0).contains(&peak), "peak at {peak}");
+        assert!((d_bb(&s, peak) - 0.0709).abs() < 1e-4, "{}", d_bb(&s, peak));
+        assert!((d_bb(&s, 80.0) - 0.0699).abs() < 1e-4, "{}", d_bb(&s, 80.0));
+        // The reionisation bump below ℓ ≈ 10 is lower; by ℓ = 2000 the tail is < 0.2%.
+        assert!(d_bb(&s, 5.0) < 0.5 * d_bb(&s, peak));
+        assert!(d_bb(&s, 2000.0) < 2e-3 * d_bb(&s, peak));
+    }
+
+    #[test]
+    fn lensing_bb_is_white_at_low_ell_and_peaks_near_ell_900() {
+        let s = Spectrum::lensing_template();
+        assert_eq!(s.ell_max(), 2000.0);
+        // Lensing turns E at ℓ' ~ 1000 into B; on large scales that is white noise,
+        // C_ℓ^BB flat at the textbook ≈ 5 μK·arcmin.
+        let white = s.cl(2.0).bb;
+        for ell in (3..=30).map(f64::from) {
+            let ratio = s.cl(ell).bb / white;
+            assert!((ratio - 1.0).abs() < 0.05, "ℓ = {ell}: {ratio}");
+        }
+        let arcmin = PI / (180.0 * 60.0);
+        let noise_uk_arcmin = white.sqrt() / arcmin;
+        assert!((4.0..6.0).contains(&noise_uk_arcmin), "{noise_uk_arcmin}");
+        assert!(d_bb(&s, 2.0) < 1e-5);
+        // D_ℓ^BB peaks at 0.0905 μK² at ℓ = 884.
+        let peak = bb_peak(&s, 2..=2000);
+        assert!((800.0..=1000.0).contains(&peak), "peak at {peak}");
+        assert!((d_bb(&s, peak) - 0.0905).abs() < 1e-4, "{}", d_bb(&s, peak));
+        // At the tensor bump the lensing BB is that of r ≈ 0.03 (0.0019/0.0699).
+        let r_equivalent = d_bb(&s, 80.0) / d_bb(&Spectrum::tensor_template_r1(), 80.0);
+        assert!((0.02..0.04).contains(&r_equivalent), "{r_equivalent}");
     }
 
     #[test]
