@@ -18,6 +18,7 @@
 //!   (and its Gaussian closed form [`smearing_penalty_subband_gaussian`],
 //!   [`subband_inefficiency_gaussian`]), [`kappa2`], [`delta_cl_bi`], [`heterodyne_ratio`],
 //!   [`imager_ratio`], [`optimal_bandwidth`], ...
+//! - what a design costs in r: [`sigma_r`], [`r_spurious`] and the [`bin_widths`] of ℓ bins
 //! - [`PhysicsError`]
 //!
 //! ```
@@ -34,6 +35,7 @@
 mod bandpass;
 mod beam;
 mod error;
+mod fisher;
 mod kernels;
 mod phase;
 mod planck;
@@ -45,6 +47,7 @@ mod window;
 pub use bandpass::{Bandpass, BandwidthConvention, GAUSSIAN_CUT, convert_bandwidth};
 pub use beam::Beam;
 pub use error::PhysicsError;
+pub use fisher::{bin_widths, r_spurious, sigma_r};
 pub use kernels::{
     Uv, beta_gaussian, beta_numerical, beta_refined, eta_closed_form, eta_numerical,
     kappa1_squared_gaussian,
