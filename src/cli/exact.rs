@@ -123,7 +123,10 @@ fn json(config: &McConfig, echo: Echo, result: &ExactResult) -> anyhow::Result<S
         })
         .collect();
     object.insert("bins".into(), Value::Array(bins));
-    Ok(format!("{}\n", serde_json::to_string(&Value::Object(object))?))
+    Ok(format!(
+        "{}\n",
+        serde_json::to_string(&Value::Object(object))?
+    ))
 }
 
 /// A value as text: counts as integers, measurements with 5 significant digits.
@@ -160,13 +163,13 @@ fn table(echo: &[(&'static str, Value)], result: &ExactResult) -> String {
         .collect();
     out.push('\n');
     for &i in &shown {
-        let _ = write!(out, "{:>14}", EXACT_BIN_COLUMNS[i].name);
+        let _ = write!(out, "{:>15}", EXACT_BIN_COLUMNS[i].name);
     }
     out.push('\n');
     for bin in &result.bins {
         let values = bin.values();
         for &i in &shown {
-            let _ = write!(out, "{:>14}", text(&EXACT_BIN_COLUMNS[i], values[i]));
+            let _ = write!(out, "{:>15}", text(&EXACT_BIN_COLUMNS[i], values[i]));
         }
         out.push('\n');
     }

@@ -242,7 +242,12 @@ fn sub_banded(config: &McConfig) -> bool {
 
 /// The usage error of a rejected configuration: the command-line flag at fault and the
 /// reason, with a hint at the likely cause of a singular design matrix.
-pub(super) fn rejection(err: &SimError, args: &InstrumentArgs, params: &ParamSet, config: &McConfig) -> anyhow::Error {
+pub(super) fn rejection(
+    err: &SimError,
+    args: &InstrumentArgs,
+    params: &ParamSet,
+    config: &McConfig,
+) -> anyhow::Error {
     if let SimError::NonFinite { .. } = err {
         return usage(&changed_flags(params, &[]), err);
     }
@@ -327,4 +332,3 @@ pub(super) fn config_echo(config: &McConfig, args: &InstrumentArgs) -> Echo {
         ),
     ]
 }
-

@@ -230,15 +230,16 @@ fn dry_run(spec: &Spec, shard: Option<Shard>, threads: usize) -> String {
             spec.stages.join("+")
         ),
         format!(
-            "rows: ell {} ({} ℓ values), kernels {}, MC points {}",
+            "rows: ell {} ({} ℓ values), kernels {}, exact points {}, MC points {}",
             e.n_ell_rows,
             spec.ell.len(),
             e.n_kernel_rows,
+            e.n_exact_points,
             e.n_mc_points
         ),
         format!(
             "estimated cost: {} of CPU (~{} on {threads} threads); memory up to {} per MC \
-             point, {} with {threads} points at once",
+             or exact point, {} with {threads} points at once",
             human_seconds(e.core_seconds),
             human_seconds(e.core_seconds / threads as f64),
             human_bytes(e.max_point_bytes),

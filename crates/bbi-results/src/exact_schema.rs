@@ -57,7 +57,11 @@ pub static EXACT_SCALARS: [Quantity; 17] = [
         "exact_condition_number",
         "ratio of the extreme singular values of the design matrix",
     ),
-    n("n_unknowns", "exact_n_unknowns", "columns of the design matrix"),
+    n(
+        "n_unknowns",
+        "exact_n_unknowns",
+        "columns of the design matrix",
+    ),
     n("n_samples", "exact_n_samples", "bolometer samples N_d"),
     q(
         "noise_penalty_i",
@@ -82,7 +86,11 @@ pub static EXACT_SCALARS: [Quantity; 17] = [
          sample variance)",
     ),
     q("bias_ee", "exact_bias_ee", "the same for EE"),
-    q("bias_bb", "exact_bias_bb", "the same for BB (0 without input BB)"),
+    q(
+        "bias_bb",
+        "exact_bias_bb",
+        "the same for BB (0 without input BB)",
+    ),
     q(
         "vis_rel_err_i",
         "exact_vis_rel_err_i",
@@ -123,16 +131,36 @@ pub static EXACT_BIN_COLUMNS: [Quantity; 22] = [
          (the full distance at the ends), so the bins tile ℓ without overlap",
     ),
     n("n_classes", "n_classes", "baseline classes in the bin"),
-    q("n_eq", "n_eq", "mean number of equivalent baselines N_eq of the bin's classes"),
+    q(
+        "n_eq",
+        "n_eq",
+        "mean number of equivalent baselines N_eq of the bin's classes",
+    ),
     q("kappa1", "kappa1", "κ1 of the band at the bin's ℓ"),
     q("cl_true_tt", "cl_true_tt", "true TT band power, μK²"),
     q("cl_true_ee", "cl_true_ee", "true EE band power, μK²"),
     q("cl_true_bb", "cl_true_bb", "true BB band power, μK²"),
     q("cl_true_te", "cl_true_te", "true TE band power, μK²"),
-    q("cl_rec_tt", "cl_rec_tt", "expected reconstructed TT band power, μK²"),
-    q("cl_rec_ee", "cl_rec_ee", "expected reconstructed EE band power, μK²"),
-    q("cl_rec_bb", "cl_rec_bb", "expected reconstructed BB band power, μK²"),
-    q("cl_rec_te", "cl_rec_te", "expected reconstructed TE band power, μK²"),
+    q(
+        "cl_rec_tt",
+        "cl_rec_tt",
+        "expected reconstructed TT band power, μK²",
+    ),
+    q(
+        "cl_rec_ee",
+        "cl_rec_ee",
+        "expected reconstructed EE band power, μK²",
+    ),
+    q(
+        "cl_rec_bb",
+        "cl_rec_bb",
+        "expected reconstructed BB band power, μK²",
+    ),
+    q(
+        "cl_rec_te",
+        "cl_rec_te",
+        "expected reconstructed TE band power, μK²",
+    ),
     q(
         "noise_tt",
         "noise_tt",

@@ -2,11 +2,12 @@
 //! `docs/schema.md`; a test checks that the two agree). The store turns [`Table::columns`]
 //! into Arrow schemas; the report reads the tables by these names.
 
+use crate::exact_schema::{EXACT_BIN_COLUMNS, EXACT_SCALARS};
 use crate::params::{Kind, PARAMS};
 
 /// Version of the table layout, stored as `bbi.schema_version`. Bump it when a column
 /// is renamed, removed or changes meaning.
-pub const SCHEMA_VERSION: &str = "1";
+pub const SCHEMA_VERSION: &str = "2";
 
 /// File-level key–value metadata keys.
 pub mod meta {
@@ -32,6 +33,8 @@ pub mod col {
     pub const SEED: &str = "seed";
     /// Whether the MC stage ran on the point.
     pub const MC_RUN: &str = "mc_run";
+    /// Whether the exact stage was scheduled for the point.
+    pub const EXACT_RUN: &str = "exact_run";
     /// MC: rms(V̂_Q, V̂_U)/rms(V_I) on an unpolarized sky.
     pub const LEAKAGE: &str = "leakage";
     /// MC: condition number of the design matrix.
@@ -269,6 +272,8 @@ pub enum Table {
     Kernels,
     /// Binned MC spectra.
     McSpectra,
+    /// Exact band powers per ℓ bin.
+    ExactSpectra,
 }
 
 /// The ℓ-table columns after `point_id`: the analytic quantities of one (point, ℓ).
@@ -284,7 +289,13 @@ pub const ELL_COLUMNS: [&str; 7] = [
 
 impl Table {
     /// Every table, in file order.
-    pub const ALL: [Self; 4] = [Self::Points, Self::Ell, Self::Kernels, Self::McSpectra];
+    pub const ALL: [Self; 5] = [
+        Self::Points,
+        Self::Ell,
+        Self::Kernels,
+        Self::McSpectra,
+        Self::ExactSpectra,
+    ];
 
     /// Table name (`points`, ...).
     pub fn name(self) -> &'static str {
@@ -293,6 +304,7 @@ impl Table {
             Self::Ell => "ell",
             Self::Kernels => "kernels",
             Self::McSpectra => "mc_spectra",
+            Self::ExactSpectra => "exact_spectra",
         }
     }
 
@@ -325,6 +337,11 @@ impl Table {
                 f(col::REL_ERR_EXPECTED, Float64),
                 f(col::N_CLASSES, Int64),
             ]),
+            Self::ExactSpectra => all.extend(
+                EXACT_BIN_COLUMNS
+                    .iter()
+                    .map(|q| f(q.name, if q.count { Int64 } else { Float64 })),
+            ),
         }
         all
     }
@@ -341,6 +358,16 @@ fn points_columns() -> Vec<Column> {
     v.extend(McScalar::ALL.iter().map(|m| Column {
         name: m.name(),
         ty: m.column_type(),
+        nullable: true,
+    }));
+    v.push(f(col::EXACT_RUN, ColumnType::Boolean));
+    v.extend(EXACT_SCALARS.iter().map(|q| Column {
+        name: q.column,
+        ty: if q.count {
+            ColumnType::Int64
+        } else {
+            ColumnType::Float64
+        },
         nullable: true,
     }));
     v.push(f(col::STATUS, ColumnType::Utf8));

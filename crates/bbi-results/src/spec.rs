@@ -47,7 +47,7 @@ pub struct Spec {
     pub description: String,
     /// Master seed; each point's seed hashes it with the point's parameters.
     pub seed: u64,
-    /// Stages in canonical order: a non-empty subset of `analytic`, `mc`.
+    /// Stages in canonical order: a non-empty subset of `analytic`, `exact`, `mc`.
     pub stages: Vec<String>,
     /// ℓ grid of the analytic stage.
     pub ell: Vec<f64>,
@@ -58,6 +58,10 @@ pub struct Spec {
     /// Points on which the MC stage runs: those matching any of these filters (no
     /// filter: every point, when `mc` is a stage). One per `[[mc]]` table.
     pub mc_where: Vec<Filter>,
+    /// Points on which the exact stage runs, like [`Spec::mc_where`]: one per `[[exact]]`
+    /// table (absent from the JSON when empty, so that specs without it keep their hash).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub exact_where: Vec<Filter>,
     /// Every parameter that does not vary, with its value (defaults included).
     pub fixed: BTreeMap<String, Value>,
     /// Grid dimensions in canonical order (earlier varies slower): each is one axis or
@@ -184,6 +188,11 @@ impl Spec {
     /// Whether the analytic stage runs.
     pub fn runs_analytic(&self) -> bool {
         self.stages.iter().any(|s| s == "analytic")
+    }
+
+    /// Whether the exact stage runs (on the points matching [`Spec::exact_where`]).
+    pub fn runs_exact(&self) -> bool {
+        self.stages.iter().any(|s| s == "exact")
     }
 
     /// Whether the MC stage runs (on the points matching [`Spec::mc_where`]).

@@ -150,7 +150,10 @@ impl McConfig {
 }
 
 /// Refuses `cost` beyond the limits; `driver` names the parameter and what it makes large.
-fn check_cost(cost: &Cost, driver: impl FnOnce() -> (&'static str, String)) -> Result<(), SimError> {
+fn check_cost(
+    cost: &Cost,
+    driver: impl FnOnce() -> (&'static str, String),
+) -> Result<(), SimError> {
     // NaN counts as over the limit: `within` is false for it.
     let within = |value: f64, limit: f64| value <= limit;
     let limit = if !within(cost.bytes, MAX_RUN_BYTES) {

@@ -9,7 +9,8 @@ use bbi_results::{
 };
 
 use crate::{
-    ExactBin, ExactResult, ExactSummary, McConfig, McResult, McSummary, Reconstruction, SampleCount, Sensitivity, SimError,
+    ExactBin, ExactResult, ExactSummary, McConfig, McResult, McSummary, Reconstruction,
+    SampleCount, Sensitivity, SimError,
 };
 
 /// The analytic band of `bandwidth` and `bandpass`.
@@ -219,7 +220,10 @@ mod tests {
     /// under its declared name in the serialized struct.
     fn assert_declared_order(json: &serde_json::Value, names: &[&str], values: &[f64]) {
         let object = json.as_object().expect("an object");
-        assert_eq!(object.len() - usize::from(object.contains_key("elapsed_s")), names.len());
+        assert_eq!(
+            object.len() - usize::from(object.contains_key("elapsed_s")),
+            names.len()
+        );
         for (name, value) in names.iter().zip(values) {
             assert_eq!(object[*name].as_f64(), Some(*value), "{name}");
         }
@@ -255,7 +259,9 @@ mod tests {
         let names: Vec<&str> = EXACT_SCALARS.iter().map(|q| q.name).collect();
         let json = serde_json::to_value(summary).unwrap();
         assert_declared_order(&json, &names, &summary.values());
-        let values: Vec<f64> = (0..EXACT_BIN_COLUMNS.len()).map(|i| i as f64 + 0.5).collect();
+        let values: Vec<f64> = (0..EXACT_BIN_COLUMNS.len())
+            .map(|i| i as f64 + 0.5)
+            .collect();
         let v = |i: usize| values[i];
         let bin = ExactBin {
             ell: v(0),

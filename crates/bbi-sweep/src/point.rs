@@ -5,21 +5,37 @@ use std::time::Instant;
 
 use bbi_physics::{PhysicsError, ell_records, kernel_profiles};
 use bbi_results::{P, Spec};
-use bbi_sim::{McConfig, instrument, kernel_model};
+use bbi_sim::{McConfig, Sensitivity, instrument, kernel_model};
 
 use crate::grid::Point;
 use crate::store::PointOutcome;
 
-/// Whether a point gets kernel profiles / the MC stage under `spec`.
-pub(crate) fn wants(spec: &Spec, p: &Point) -> (bool, bool) {
+/// The stages a point gets beyond the analytic one.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) struct Wants {
+    /// Kernel profiles.
+    pub(crate) kernels: bool,
+    /// The Monte-Carlo stage.
+    pub(crate) mc: bool,
+    /// The exact stage.
+    pub(crate) exact: bool,
+}
+
+/// Whether a point gets kernel profiles / the MC stage / the exact stage under `spec`.
+pub(crate) fn wants(spec: &Spec, p: &Point) -> Wants {
     let kernels = spec.runs_analytic()
         && spec
             .kernels
             .as_ref()
             .is_some_and(|k| !k.ell0.is_empty() && p.matches(&k.filter));
-    let mc =
-        spec.runs_mc() && (spec.mc_where.is_empty() || spec.mc_where.iter().any(|f| p.matches(f)));
-    (kernels, mc)
+    let on = |filters: &[bbi_results::Filter]| {
+        filters.is_empty() || filters.iter().any(|f| p.matches(f))
+    };
+    Wants {
+        kernels,
+        mc: spec.runs_mc() && on(&spec.mc_where),
+        exact: spec.runs_exact() && on(&spec.exact_where),
+    }
 }
 
 /// Runs a closure, turning a panic into an error message (a bug in one point must not
@@ -42,7 +58,7 @@ fn guarded<T, E: std::fmt::Display>(f: impl FnOnce() -> Result<T, E>) -> Result<
 /// Runs every stage of `spec` on one point; errors are recorded, not returned.
 pub(crate) fn evaluate(spec: &Spec, point: Point) -> PointOutcome {
     let start = Instant::now();
-    let (want_kernels, mc_run) = wants(spec, &point);
+    let want = wants(spec, &point);
     let mut errors = Vec::new();
     let mut ell = Vec::new();
     let mut kernels = Vec::new();
@@ -51,7 +67,7 @@ pub(crate) fn evaluate(spec: &Spec, point: Point) -> PointOutcome {
         match guarded(|| {
             let inst = instrument(&point)?;
             let rows = ell_records(&inst, &spec.ell, &[n], kernel_model(&point))?;
-            let k = match (&spec.kernels, want_kernels) {
+            let k = match (&spec.kernels, want.kernels) {
                 (Some(k), true) => kernel_profiles(&inst, &k.ell0, k.n_points)?,
                 _ => Vec::new(),
             };
@@ -64,9 +80,20 @@ pub(crate) fn evaluate(spec: &Spec, point: Point) -> PointOutcome {
             Err(e) => errors.push(format!("analytic: {e}")),
         }
     }
+    let mut exact = None;
+    if want.exact {
+        match guarded(|| {
+            let config =
+                McConfig::from_params(&point, point.seed).map_err(bbi_sim::SimError::from)?;
+            bbi_sim::exact(&config, &Sensitivity::from_params(&point))
+        }) {
+            Ok(r) => exact = Some(r),
+            Err(e) => errors.push(format!("exact: {e}")),
+        }
+    }
     let mut mc = None;
     let mut singular_condition_number = None;
-    if mc_run {
+    if want.mc {
         match guarded(|| {
             let config =
                 McConfig::from_params(&point, point.seed).map_err(bbi_sim::SimError::from)?;
@@ -85,12 +112,14 @@ pub(crate) fn evaluate(spec: &Spec, point: Point) -> PointOutcome {
     }
     PointOutcome {
         point,
-        mc_run,
+        mc_run: want.mc,
+        exact_run: want.exact,
         error: (!errors.is_empty()).then(|| errors.join("; ")),
         elapsed_s: start.elapsed().as_secs_f64(),
         ell,
         kernels,
         mc,
+        exact,
         singular_condition_number,
     }
 }

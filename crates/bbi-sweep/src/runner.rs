@@ -21,9 +21,10 @@ use bbi_sim::{McConfig, instrument};
 use crate::arrow::ArrowSchema as _;
 use crate::error::SweepError;
 use crate::grid::{Grid, Point};
-use crate::point::{evaluate, wants};
+use crate::point::{Wants, evaluate, wants};
 use crate::store::{
-    batches, failures, point_ids, read_parts, read_table, remove_parts, write_part, write_tables,
+    TableBatches, batches, failures, point_ids, read_parts, read_table, remove_parts, write_part,
+    write_tables,
 };
 
 /// Receives progress events from the runner (the library itself never prints).
@@ -102,13 +103,15 @@ pub struct Estimate {
     pub n_points: u64,
     /// Points with the MC stage.
     pub n_mc_points: u64,
+    /// Points with the exact stage.
+    pub n_exact_points: u64,
     /// Rows of `ell.parquet`.
     pub n_ell_rows: u64,
     /// Rows of `kernels.parquet`.
     pub n_kernel_rows: u64,
     /// Estimated CPU time in core-seconds.
     pub core_seconds: f64,
-    /// Estimated peak memory of the most demanding MC point, in bytes (a point runs on
+    /// Estimated peak memory of the most demanding MC or exact point, in bytes (a point runs on
     /// one thread, so a sweep on T threads needs up to T times this).
     pub max_point_bytes: f64,
 }
@@ -117,6 +120,26 @@ pub struct Estimate {
 /// configuration is invalid (validation reports it).
 fn mc_cost(p: &Point) -> bbi_sim::Cost {
     McConfig::from_params(p, p.seed).map_or_else(|_| bbi_sim::Cost::default(), |c| c.cost())
+}
+
+/// The exact stage's cost model of a point (see [`McConfig::exact_cost`]).
+fn exact_cost(p: &Point) -> bbi_sim::Cost {
+    McConfig::from_params(p, p.seed).map_or_else(|_| bbi_sim::Cost::default(), |c| c.exact_cost())
+}
+
+/// The core-seconds of the MC and exact stages a point gets.
+fn stage_cost_s(want: Wants, p: &Point) -> f64 {
+    let mc = if want.mc {
+        mc_cost(p).core_seconds
+    } else {
+        0.0
+    };
+    let exact = if want.exact {
+        exact_cost(p).core_seconds
+    } else {
+        0.0
+    };
+    mc + exact
 }
 
 fn analytic_cost_s(spec: &Spec, p: &Point, kernels: bool) -> f64 {
@@ -140,6 +163,7 @@ pub fn estimate(spec: &Spec, shard: Option<Shard>) -> Estimate {
     let mut e = Estimate {
         n_points: 0,
         n_mc_points: 0,
+        n_exact_points: 0,
         n_ell_rows: 0,
         n_kernel_rows: 0,
         core_seconds: 0.0,
@@ -147,20 +171,31 @@ pub fn estimate(spec: &Spec, shard: Option<Shard>) -> Estimate {
     };
     for id in grid.ids(shard) {
         let p = grid.point(id);
-        let (kernels, mc) = wants(spec, &p);
+        let want = wants(spec, &p);
         e.n_points += 1;
         if spec.runs_analytic() {
             e.n_ell_rows += spec.ell.len() as u64;
-            e.core_seconds += analytic_cost_s(spec, &p, kernels);
+            e.core_seconds += analytic_cost_s(spec, &p, want.kernels);
         }
-        if kernels && let Some(k) = &spec.kernels {
+        if want.kernels
+            && let Some(k) = &spec.kernels
+        {
             e.n_kernel_rows += (k.ell0.len() * k.n_points * 3) as u64;
         }
-        if mc {
-            let cost = mc_cost(&p);
-            e.n_mc_points += 1;
-            e.core_seconds += cost.core_seconds;
-            e.max_point_bytes = e.max_point_bytes.max(cost.bytes);
+        for (run, cost, count) in [
+            (
+                want.mc,
+                mc_cost as fn(&Point) -> bbi_sim::Cost,
+                &mut e.n_mc_points,
+            ),
+            (want.exact, exact_cost, &mut e.n_exact_points),
+        ] {
+            if run {
+                let cost = cost(&p);
+                *count += 1;
+                e.core_seconds += cost.core_seconds;
+                e.max_point_bytes = e.max_point_bytes.max(cost.bytes);
+            }
         }
     }
     e
@@ -187,7 +222,7 @@ pub fn validate_points(spec: &Spec, shard: Option<Shard>) -> Result<(), SpecErro
         .into_par_iter()
         .flat_map_iter(|id| {
             let p = grid.point(id);
-            let (_, mc) = wants(spec, &p);
+            let want = wants(spec, &p);
             let mut found: Vec<(u64, &str, String)> = Vec::new();
             if spec.runs_analytic()
                 && let Err(e) = instrument(&p)
@@ -199,10 +234,18 @@ pub fn validate_points(spec: &Spec, shard: Option<Shard>) -> Result<(), SpecErro
                 };
                 found.push((id, param, e.to_string()));
             }
-            if mc {
+            if want.mc || want.exact {
                 let checked = McConfig::from_params(&p, p.seed)
                     .map_err(bbi_sim::SimError::from)
-                    .and_then(|c| c.validate());
+                    .and_then(|c| {
+                        if want.mc {
+                            c.validate()?;
+                        }
+                        if want.exact {
+                            c.validate_exact()?;
+                        }
+                        Ok(())
+                    });
                 if let Err(e) = checked {
                     found.push((id, e.parameter().unwrap_or(""), e.to_string()));
                 }
@@ -238,7 +281,7 @@ pub fn validate_points(spec: &Spec, shard: Option<Shard>) -> Result<(), SpecErro
 /// each, so that an interruption loses little work and MC points spread over threads.
 fn chunks(spec: &Spec, grid: &Grid, ids: &[u64]) -> Vec<Vec<u64>> {
     const CHUNK_COST_S: f64 = 2.0;
-    if !spec.runs_mc() {
+    if !spec.runs_mc() && !spec.runs_exact() {
         // Analytic points cost about the same: no need to build them to cost them.
         return ids
             .chunks(spec.row_group_points)
@@ -250,9 +293,8 @@ fn chunks(spec: &Spec, grid: &Grid, ids: &[u64]) -> Vec<Vec<u64>> {
     let mut cost = 0.0;
     for &id in ids {
         let p = grid.point(id);
-        let (kernels, mc) = wants(spec, &p);
-        cost +=
-            analytic_cost_s(spec, &p, kernels) + if mc { mc_cost(&p).core_seconds } else { 0.0 };
+        let want = wants(spec, &p);
+        cost += analytic_cost_s(spec, &p, want.kernels) + stage_cost_s(want, &p);
         cur.push(id);
         if cur.len() >= spec.row_group_points || cost >= CHUNK_COST_S {
             out.push(std::mem::take(&mut cur));
@@ -266,7 +308,7 @@ fn chunks(spec: &Spec, grid: &Grid, ids: &[u64]) -> Vec<Vec<u64>> {
 }
 
 /// Batches of earlier runs: the parts if any (flag true), else complete final tables.
-fn previous(out: &Path) -> Result<(Vec<[RecordBatch; 4]>, bool), SweepError> {
+fn previous(out: &Path) -> Result<(Vec<TableBatches>, bool), SweepError> {
     let parts = read_parts(out)?;
     if !parts.is_empty() || !ResultsDir::new(out).has_all_tables() {
         return Ok((parts, true));
@@ -279,8 +321,8 @@ fn previous(out: &Path) -> Result<(Vec<[RecordBatch; 4]>, bool), SweepError> {
                 .map_err(|e| SweepError::format(out.join(t.file_name()), e))?,
         );
     }
-    let [a, b, c, d]: [RecordBatch; 4] = tables.try_into().expect("four tables");
-    Ok((vec![[a, b, c, d]], false))
+    let tables: TableBatches = tables.try_into().expect("one batch per table");
+    Ok((vec![tables], false))
 }
 
 /// A folder without `sweep.json` is not ours: refuse it unless it is empty (or absent),
@@ -451,7 +493,7 @@ pub fn run_sweep(spec: &Spec, opts: &RunOptions<'_>) -> Result<RunSummary, Sweep
 /// plan means the folder holds another run's points.
 fn still_to_run(
     out: &Path,
-    done_batches: &[[RecordBatch; 4]],
+    done_batches: &[TableBatches],
     planned: &[u64],
 ) -> Result<Vec<u64>, SweepError> {
     let done: HashSet<u64> = done_batches
@@ -479,9 +521,9 @@ fn run_points(
     grid: &Grid,
     todo: &[u64],
     opts: &RunOptions<'_>,
-) -> Result<(Vec<[RecordBatch; 4]>, u64), SweepError> {
+) -> Result<(Vec<TableBatches>, u64), SweepError> {
     let cancelled = || opts.cancel.is_some_and(|c| c.load(Ordering::Relaxed));
-    let new_parts: Mutex<Vec<[RecordBatch; 4]>> = Mutex::new(Vec::new());
+    let new_parts: Mutex<Vec<TableBatches>> = Mutex::new(Vec::new());
     let n_run = std::sync::atomic::AtomicU64::new(0);
     let work = chunks(spec, grid, todo);
     work.par_iter()
@@ -523,7 +565,7 @@ fn run_points(
 }
 
 /// The batches of every part, gathered per table in part order.
-fn by_table(done_batches: &[[RecordBatch; 4]]) -> BTreeMap<Table, Vec<RecordBatch>> {
+fn by_table(done_batches: &[TableBatches]) -> BTreeMap<Table, Vec<RecordBatch>> {
     let mut inputs: BTreeMap<Table, Vec<RecordBatch>> = BTreeMap::new();
     for tables in done_batches {
         for (t, b) in Table::ALL.iter().zip(tables) {

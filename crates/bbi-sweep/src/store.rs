@@ -17,7 +17,7 @@ use arrow_array::{
 };
 use arrow_schema::{DataType, SchemaRef};
 use bbi_physics::{EllRecord, KernelProfileRow};
-use bbi_sim::McResult;
+use bbi_sim::{ExactResult, McResult};
 use parquet::arrow::ArrowWriter;
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use parquet::basic::{Compression, ZstdLevel};
@@ -26,7 +26,7 @@ use parquet::file::properties::WriterProperties;
 use parquet::schema::types::ColumnPath;
 
 use bbi_results::schema::{McScalar, SCHEMA_VERSION, STATUS_FAILED, STATUS_OK, Table, col, meta};
-use bbi_results::{Kind, P, Provenance, ResultsDir, Spec};
+use bbi_results::{EXACT_BIN_COLUMNS, EXACT_SCALARS, Kind, P, Provenance, ResultsDir, Spec};
 
 use crate::arrow::ArrowSchema as _;
 use crate::error::SweepError;
@@ -39,6 +39,8 @@ pub struct PointOutcome {
     pub point: Point,
     /// Whether the MC stage was scheduled for it.
     pub mc_run: bool,
+    /// Whether the exact stage was scheduled for it.
+    pub exact_run: bool,
     /// Error text of the stages that failed (`None`: every stage succeeded).
     pub error: Option<String>,
     /// Wall time in s.
@@ -49,18 +51,24 @@ pub struct PointOutcome {
     pub kernels: Vec<KernelProfileRow>,
     /// MC result.
     pub mc: Option<McResult>,
+    /// Exact result.
+    pub exact: Option<ExactResult>,
     /// Condition number of the design matrix when the MC stage failed on it as singular
     /// (written to `condition_number`, which the MC result fills otherwise).
     pub singular_condition_number: Option<f64>,
 }
 
-/// The four tables' batches for a set of outcomes, in [`Table::ALL`] order.
-pub(crate) fn batches(outcomes: &[PointOutcome]) -> [RecordBatch; 4] {
+/// One batch per table, in [`Table::ALL`] order.
+pub(crate) type TableBatches = [RecordBatch; Table::ALL.len()];
+
+/// The tables' batches for a set of outcomes, in [`Table::ALL`] order.
+pub(crate) fn batches(outcomes: &[PointOutcome]) -> TableBatches {
     [
         points_batch(outcomes),
         ell_batch(outcomes),
         kernels_batch(outcomes),
         mc_batch(outcomes),
+        exact_batch(outcomes),
     ]
 }
 
@@ -111,6 +119,19 @@ fn points_batch(outcomes: &[PointOutcome]) -> RecordBatch {
             None => None,
         });
         cols.push(if scalar.is_count() {
+            Arc::new(vals.map(|v| v.map(|x| x as i64)).collect::<Int64Array>())
+        } else {
+            Arc::new(vals.collect::<Float64Array>())
+        });
+    }
+    cols.push(Arc::new(BooleanArray::from(
+        outcomes.iter().map(|o| o.exact_run).collect::<Vec<_>>(),
+    )));
+    for (i, q) in EXACT_SCALARS.iter().enumerate() {
+        let vals = outcomes
+            .iter()
+            .map(|o| o.exact.as_ref().map(|e| e.summary.values()[i]));
+        cols.push(if q.count {
             Arc::new(vals.map(|v| v.map(|x| x as i64)).collect::<Int64Array>())
         } else {
             Arc::new(vals.collect::<Float64Array>())
@@ -193,6 +214,28 @@ fn mc_batch(outcomes: &[PointOutcome]) -> RecordBatch {
     )
 }
 
+fn exact_bins(o: &PointOutcome) -> &[bbi_sim::ExactBin] {
+    o.exact.as_ref().map_or(&[][..], |e| &e.bins[..])
+}
+
+fn exact_batch(outcomes: &[PointOutcome]) -> RecordBatch {
+    let rows: Vec<_> = outcomes
+        .iter()
+        .flat_map(|o| exact_bins(o).iter().map(bbi_sim::ExactBin::values))
+        .collect();
+    let mut cols = vec![ids_repeated(outcomes, exact_bins)];
+    for (i, q) in EXACT_BIN_COLUMNS.iter().enumerate() {
+        cols.push(if q.count {
+            Arc::new(Int64Array::from_iter_values(
+                rows.iter().map(|r| r[i] as i64),
+            ))
+        } else {
+            floats(rows.iter().map(|r| r[i]))
+        });
+    }
+    batch(Table::ExactSpectra, cols)
+}
+
 // ---------------------------------------------------------------------------------
 // Part files
 
@@ -205,7 +248,7 @@ fn part_file(dir: &Path, table: Table) -> PathBuf {
 pub(crate) fn write_part(
     out: &Path,
     first_id: u64,
-    tables: &[RecordBatch; 4],
+    tables: &TableBatches,
 ) -> Result<(), SweepError> {
     let parts = ResultsDir::new(out).parts();
     let tmp = parts.join(format!("tmp-{first_id:012}"));
@@ -224,7 +267,7 @@ pub(crate) fn write_part(
 
 /// Completed parts of a results folder, each as its four tables. Removes the temporary
 /// folders an interrupted run left behind.
-pub(crate) fn read_parts(out: &Path) -> Result<Vec<[RecordBatch; 4]>, SweepError> {
+pub(crate) fn read_parts(out: &Path) -> Result<Vec<TableBatches>, SweepError> {
     let parts = ResultsDir::new(out).parts();
     if !parts.exists() {
         return Ok(Vec::new());
@@ -252,12 +295,11 @@ pub(crate) fn read_parts(out: &Path) -> Result<Vec<[RecordBatch; 4]>, SweepError
                 arrow_select::concat::concat_batches(&table.schema(), &got)
                     .map_err(|e| SweepError::format(&path, e))
             };
-            Ok([
-                read(Table::Points)?,
-                read(Table::Ell)?,
-                read(Table::Kernels)?,
-                read(Table::McSpectra)?,
-            ])
+            let mut batches = Vec::with_capacity(Table::ALL.len());
+            for table in Table::ALL {
+                batches.push(read(table)?);
+            }
+            Ok(batches.try_into().expect("one batch per table"))
         })
         .collect()
 }

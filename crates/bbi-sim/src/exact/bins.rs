@@ -3,12 +3,12 @@
 
 use bbi_physics::{Beam, SensitivityInputs};
 
+use crate::SimError;
 use crate::estimate::{bin_ranges, noise_power};
 use crate::exact::moments::{ClassMoments, Parts};
 use crate::exact::noise::Penalties;
 use crate::exact::{ExactBin, ExactResult, ExactSummary, Sensitivity};
 use crate::pipeline::Pipeline;
-use crate::SimError;
 
 /// 0/0 = 0 (e.g. the polarization of an unpolarized reconstruction).
 fn ratio(num: f64, den: f64) -> f64 {
@@ -91,8 +91,13 @@ fn ell_bins(
             let power = |c: usize, f: &dyn Fn(&ClassMoments) -> f64| f(&moments[c]) / kernel(c);
             let noise = |coeff: &dyn Fn(usize) -> [f64; 3]| {
                 mean(&|c| {
-                    noise_power(&pipeline.layout, &pipeline.solver, pipeline.noise_sigma, c, coeff(c))
-                        / kernel(c)
+                    noise_power(
+                        &pipeline.layout,
+                        &pipeline.solver,
+                        pipeline.noise_sigma,
+                        c,
+                        coeff(c),
+                    ) / kernel(c)
                 })
             };
             let angle = |c: usize| (2.0 * classes[c].angle()).sin_cos();

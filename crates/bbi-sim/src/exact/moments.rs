@@ -168,15 +168,16 @@ fn class_rows(
         stokes_projection(v, mode)
     };
     let base = ROWS_PER_CLASS * c;
-    [0, 1].map(|part| {
-        let (i, q, u) = (
-            project(base + part),
-            project(base + 2 + part),
-            project(base + 4 + part),
-        );
-        [i, rotate(q, u, c2c, s2c), rotate(u, q, c2c, -s2c)]
-    })
-    .transpose3()
+    [0, 1]
+        .map(|part| {
+            let (i, q, u) = (
+                project(base + part),
+                project(base + 2 + part),
+                project(base + 4 + part),
+            );
+            [i, rotate(q, u, c2c, s2c), rotate(u, q, c2c, -s2c)]
+        })
+        .transpose3()
 }
 
 /// (χ_I, cos2φ χ_Q + sin2φ χ_U, −sin2φ χ_Q + cos2φ χ_U) on the mode's angle.
@@ -204,15 +205,16 @@ fn true_rows(
         Complex64::new(direct + mirrored, 0.0),
         Complex64::new(0.0, mirrored - direct),
     ];
-    [0, 1].map(|part| {
-        let tau = parts[part];
-        let zero = Complex64::default();
-        let q = stokes_projection([zero, tau, zero], mode);
-        let u = stokes_projection([zero, zero, tau], mode);
-        let i = stokes_projection([tau, zero, zero], mode);
-        [i, rotate(q, u, c2c, s2c), rotate(u, q, c2c, -s2c)]
-    })
-    .transpose3()
+    [0, 1]
+        .map(|part| {
+            let tau = parts[part];
+            let zero = Complex64::default();
+            let q = stokes_projection([zero, tau, zero], mode);
+            let u = stokes_projection([zero, zero, tau], mode);
+            let i = stokes_projection([tau, zero, zero], mode);
+            [i, rotate(q, u, c2c, s2c), rotate(u, q, c2c, -s2c)]
+        })
+        .transpose3()
 }
 
 /// [part][component] → [component][part].

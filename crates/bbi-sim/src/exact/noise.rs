@@ -3,9 +3,9 @@
 
 use nalgebra::DMatrix;
 
+use crate::Reconstruction;
 use crate::design::{Layout, Solver};
 use crate::pipeline::Pipeline;
-use crate::Reconstruction;
 
 /// Noise penalties (variance ratios) of one configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]

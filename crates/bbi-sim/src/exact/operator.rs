@@ -47,7 +47,11 @@ impl Operator {
     /// The weights of target `t` (all Stokes, all rows), conjugated if `mirrored`.
     pub(crate) fn target(&self, t: usize, mirrored: bool) -> &[f64] {
         let len = 6 * self.n_rows;
-        let all = if mirrored { &self.conjugate } else { &self.weights };
+        let all = if mirrored {
+            &self.conjugate
+        } else {
+            &self.weights
+        };
         &all[t * len..(t + 1) * len]
     }
 }

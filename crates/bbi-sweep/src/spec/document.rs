@@ -17,6 +17,7 @@ const TOP_KEYS: &[&str] = &[
     "ell",
     "row_group_points",
     "kernels",
+    "exact",
     "mc",
     "fixed",
     "axes",
@@ -104,7 +105,10 @@ impl<'a> Parser<'a> {
         let kernels = root.get("kernels").and_then(|v| self.kernels(v, &stages));
         let mc_where = root
             .get("mc")
-            .map_or_else(Vec::new, |v| self.mc_table(v, &stages));
+            .map_or_else(Vec::new, |v| self.stage_table(v, &stages, "mc"));
+        let exact_where = root
+            .get("exact")
+            .map_or_else(Vec::new, |v| self.stage_table(v, &stages, "exact"));
         let mut owner: HashMap<usize, String> = HashMap::new();
         let mut fixed = self.fixed(root.get("fixed"), &mut owner);
         if !self.grid_fits(root.get("axes"), root.get("zip"), at_start) {
@@ -121,6 +125,7 @@ impl<'a> Parser<'a> {
             row_group_points: row_group_points?,
             kernels,
             mc_where,
+            exact_where,
             fixed,
             dims,
             locations: std::mem::take(&mut self.locations),
@@ -286,11 +291,11 @@ impl<'a> Parser<'a> {
     }
 
     fn stages(&mut self, v: Option<&Val<'_>>) -> Vec<String> {
-        const ALLOWED: [&str; 2] = ["analytic", "mc"];
+        const ALLOWED: [&str; 3] = ["analytic", "exact", "mc"];
         let Some(v) = v else {
             return vec!["analytic".to_owned()];
         };
-        let mut seen = [false; 2];
+        let mut seen = [false; 3];
         match v.get_ref().as_array() {
             Some(items) if !items.is_empty() => {
                 for item in items {
@@ -304,7 +309,7 @@ impl<'a> Parser<'a> {
                         None => self.err(
                             item.span(),
                             "stages",
-                            "unknown stage; allowed: \"analytic\", \"mc\"",
+                            "unknown stage; allowed: \"analytic\", \"exact\", \"mc\"",
                         ),
                     }
                 }
@@ -312,7 +317,7 @@ impl<'a> Parser<'a> {
             _ => self.err(
                 v.span(),
                 "stages",
-                "expected a non-empty list of \"analytic\", \"mc\"",
+                "expected a non-empty list of \"analytic\", \"exact\", \"mc\"",
             ),
         }
         ALLOWED

@@ -1,4 +1,5 @@
-//! `where` filters, the `[mc]` / `[[mc]]` tables and `[kernels]`, and the check that
+//! `where` filters, the `[mc]` / `[[mc]]` and `[exact]` / `[[exact]]` tables and
+//! `[kernels]`, and the check that
 //! every filter value matches some point of the grid.
 
 use bbi_results::{DEFAULT_KERNEL_POINTS, Filter, KernelSpec, PARAMS, Spec, Value, param_index};
@@ -29,21 +30,31 @@ impl Parser<'_> {
         out
     }
 
-    /// `[mc]` (one filter) or `[[mc]]` tables (any of several filters).
-    pub(super) fn mc_table(&mut self, v: &Val<'_>, stages: &[String]) -> Vec<Filter> {
-        if !stages.iter().any(|s| s == "mc") {
-            self.err(v.span(), "mc", "given, but \"mc\" is not in stages");
+    /// `[stage]` (one filter) or `[[stage]]` tables (any of several filters) of the
+    /// `mc` or `exact` stage.
+    pub(super) fn stage_table(
+        &mut self,
+        v: &Val<'_>,
+        stages: &[String],
+        stage: &'static str,
+    ) -> Vec<Filter> {
+        if !stages.iter().any(|s| s == stage) {
+            self.err(
+                v.span(),
+                stage,
+                &format!("given, but \"{stage}\" is not in stages"),
+            );
         }
         let tables: Vec<(String, &Val<'_>)> = match v.get_ref().as_array() {
             Some(items) => {
-                self.mc_is_array = true;
+                self.array_stages.push(stage);
                 items
                     .iter()
                     .enumerate()
-                    .map(|(i, t)| (format!("mc[{i}]"), t))
+                    .map(|(i, t)| (format!("{stage}[{i}]"), t))
                     .collect()
             }
-            None => vec![("mc".to_owned(), v)],
+            None => vec![(stage.to_owned(), v)],
         };
         let mut filters = Vec::new();
         for (prefix, t) in tables {
@@ -102,20 +113,30 @@ impl Parser<'_> {
 
     /// A `where` filter that matches no value of the grid is almost surely a typo.
     pub(super) fn check_filter_hits(&mut self, spec: &Spec) {
-        let mc_prefixes: Vec<String> = (0..spec.mc_where.len())
-            .map(|i| {
-                if self.mc_is_array {
-                    format!("mc[{i}].where")
-                } else {
-                    "mc.where".to_owned()
-                }
-            })
-            .collect();
+        let prefixes = |stage: &str, n: usize| -> Vec<String> {
+            (0..n)
+                .map(|i| {
+                    if self.array_stages.contains(&stage) {
+                        format!("{stage}[{i}].where")
+                    } else {
+                        format!("{stage}.where")
+                    }
+                })
+                .collect()
+        };
+        let mc_prefixes = prefixes("mc", spec.mc_where.len());
+        let exact_prefixes = prefixes("exact", spec.exact_where.len());
         let filters = spec
             .kernels
             .iter()
             .map(|k| ("kernels.where", &k.filter))
-            .chain(mc_prefixes.iter().map(String::as_str).zip(&spec.mc_where));
+            .chain(mc_prefixes.iter().map(String::as_str).zip(&spec.mc_where))
+            .chain(
+                exact_prefixes
+                    .iter()
+                    .map(String::as_str)
+                    .zip(&spec.exact_where),
+            );
         let mut problems = Vec::new();
         for (prefix, filter) in filters {
             for (param, wanted) in filter {

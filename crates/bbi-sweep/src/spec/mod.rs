@@ -34,7 +34,7 @@ pub fn parse_spec(text: &str, file: &str) -> Result<Spec, SpecErrors> {
         file,
         errors: Vec::new(),
         locations: HashMap::new(),
-        mc_is_array: false,
+        array_stages: Vec::new(),
     };
     let spec = p.document();
     match spec {
@@ -63,7 +63,7 @@ struct Parser<'a> {
     file: &'a str,
     errors: Vec<SpecError>,
     locations: HashMap<String, Location>,
-    mc_is_array: bool,
+    array_stages: Vec<&'static str>,
 }
 
 type Val<'i> = Spanned<DeValue<'i>>;
