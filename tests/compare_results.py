@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pyarrow.parquet as pq
 
-TABLES = ["points", "ell", "kernels", "mc_spectra"]
+TABLES = ["points", "ell", "kernels", "mc_spectra", "exact_spectra"]
 VARYING = {"elapsed_s"}
 SAME_META = ["bbi.schema_version", "bbi.spec_hash", "bbi.spec", "bbi.table"]
 
@@ -23,6 +23,8 @@ def compare(old_dir: Path, new_dir: Path) -> list[str]:
     problems = []
     for name in TABLES:
         old_path, new_path = old_dir / f"{name}.parquet", new_dir / f"{name}.parquet"
+        if not old_path.exists() and not new_path.exists():
+            continue  # a table of a later schema version, absent from both
         old, new = pq.read_table(old_path), pq.read_table(new_path)
         if old.schema.remove_metadata() != new.schema.remove_metadata():
             problems.append(f"{name}: schemas differ:\n{old.schema}\n---\n{new.schema}")

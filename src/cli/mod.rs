@@ -80,7 +80,7 @@ impl Cli {
 
 #[cfg(test)]
 mod tests {
-    use bbi_results::{P, PARAMS, ParamSet, param_index};
+    use bbi_results::{P, PARAMS, ParamSet, Stage, param_index};
     use clap::CommandFactory as _;
 
     use super::Cli;
@@ -127,14 +127,32 @@ mod tests {
 
     #[test]
     fn mc_flags_default_to_the_registry_entry_by_entry() {
-        let flags = registry_flags("mc");
+        // Every registry parameter but the analytic-only ones (t_cmb_k, kernel_model:
+        // `bbi eval`) and the exact stage's sensitivity model.
+        let mut absent = vec![P::TCmbK, P::KernelModel];
+        absent.extend(P::ALL.into_iter().filter(|p| p.def().stage == Stage::Exact));
+        assert_instrument_flags("mc", &absent);
+    }
+
+    #[test]
+    fn exact_flags_default_to_the_registry_entry_by_entry() {
+        // `bbi exact` draws no map: every instrument and sensitivity parameter but n_maps.
+        assert_instrument_flags("exact", &[P::TCmbK, P::KernelModel, P::NMaps]);
+    }
+
+    /// Every registry parameter but `absent` is a flag of `subcommand`, and every flag
+    /// shows the registry default.
+    fn assert_instrument_flags(subcommand: &str, absent: &[P]) {
+        let flags = registry_flags(subcommand);
         let covered: Vec<P> = flags.iter().map(|(_, p, _)| *p).collect();
-        // Every instrument parameter of the registry is a flag of `bbi mc`, except the
-        // analytic-only ones (t_cmb_k, kernel_model: `bbi eval`).
         for def in PARAMS {
             let p = P::ALL[param_index(def.name).unwrap()];
-            let analytic_only = matches!(p, P::TCmbK | P::KernelModel);
-            assert_eq!(covered.contains(&p), !analytic_only, "{}", def.name);
+            assert_eq!(
+                covered.contains(&p),
+                !absent.contains(&p),
+                "{subcommand}: {}",
+                def.name
+            );
         }
         for (long, p, shown) in flags {
             // Photon noise and the automatic sample count have no numeric default to show.

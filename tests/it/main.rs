@@ -6,6 +6,7 @@
 )]
 
 mod eval;
+mod exact;
 mod example_spec;
 mod hardening;
 mod mc;

@@ -181,7 +181,7 @@ try:
     assert t.num_rows == 32
     assert t.schema.metadata[b"bbi.table"] == b"points", t.schema.metadata
     meta = pq.read_metadata(d + "/ell.parquet").metadata
-    assert meta[b"bbi.schema_version"] == b"1", meta
+    assert meta[b"bbi.schema_version"] == b"2", meta
     assert meta[b"bbi.git_sha"] == b"e2e-test-sha", meta
     assert json.loads(meta[b"bbi.spec"])["name"] == "smoke"
     ell = pq.read_table(d + "/ell.parquet").to_pylist()
@@ -190,6 +190,12 @@ try:
     assert len(ell) == 256
     mc = pq.read_table(d + "/mc_spectra.parquet")
     assert set(mc.column("spectrum").to_pylist()) == {"TT", "EE", "BB"}
+    ex = pq.read_table(d + "/exact_spectra.parquet")
+    ex_types = {f.name: str(f.type) for f in ex.schema}
+    assert ex_types["n_classes"] == "int64" and ex_types["cl_rec_bb"] == "double", ex_types
+    exact_points = set(ex.column("point_id").to_pylist())
+    flagged = {r["point_id"] for r in t.to_pylist() if r["exact_run"]}
+    assert exact_points == flagged and len(flagged) == 4, (exact_points, flagged)
     ran.append("pyarrow")
 except ImportError:
     pass
@@ -201,7 +207,7 @@ try:
     assert types["point_id"] == "UBIGINT" and types["bandwidth"] == "DOUBLE", types
     assert types["bandpass"] == "VARCHAR" and types["mc_run"] == "BOOLEAN", types
     meta = dict(duckdb.sql(f"select key::varchar, value::varchar from parquet_kv_metadata('{d}/ell.parquet')").fetchall())
-    assert meta["bbi.schema_version"] == "1", meta
+    assert meta["bbi.schema_version"] == "2", meta
     [(n,)] = duckdb.sql(f"select count(*) from '{d}/points.parquet' join '{d}/ell.parquet' using (point_id)").fetchall()
     assert n == 256
     ran.append("duckdb")

@@ -169,6 +169,7 @@ fn spec_of(zipped: bool, tables: Tables) -> Spec {
         row_group_points: 256,
         kernels: None,
         mc_where: Vec::new(),
+        exact_where: Vec::new(),
         fixed,
         dims,
         locations: std::collections::HashMap::new(),

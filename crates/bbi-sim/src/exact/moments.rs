@@ -239,22 +239,32 @@ fn cross(a: &Projection, b: &Projection, mode: &ModeMoments) -> Parts {
     ])
 }
 
-fn add(target: &mut Parts, rows: &[Projection; 2], other: &[Projection; 2], mode: &ModeMoments) {
-    for part in 0..2 {
-        let p = cross(&rows[part], &other[part], mode);
-        for k in 0..4 {
-            target.0[k] += p.0[k];
+/// Σ over the Re and Im rows of [`cross`].
+fn moment(rows: &[Projection; 2], other: &[Projection; 2], mode: &ModeMoments) -> Parts {
+    let (a, b) = (
+        cross(&rows[0], &other[0], mode),
+        cross(&rows[1], &other[1], mode),
+    );
+    Parts([0, 1, 2, 3].map(|k| a.0[k] + b.0[k]))
+}
+
+impl std::ops::AddAssign for Parts {
+    fn add_assign(&mut self, other: Self) {
+        for (x, y) in self.0.iter_mut().zip(other.0) {
+            *x += y;
         }
     }
 }
 
-/// [`add_class`] for a mode that the class's true visibility does not see (truth = 0).
+/// [`add_class`] for a mode that the class's true visibility does not see (truth = 0,
+/// so the error is the reconstruction itself).
 fn add_reconstructed(moments: &mut ClassMoments, rec: &[[Projection; 2]; 3], mode: &ModeMoments) {
-    for x in 0..3 {
-        add(&mut moments.rec[x], &rec[x], &rec[x], mode);
-        add(&mut moments.err[x], &rec[x], &rec[x], mode);
+    for (x, rows) in rec.iter().enumerate() {
+        let m = moment(rows, rows, mode);
+        moments.rec[x] += m;
+        moments.err[x] += m;
     }
-    add(&mut moments.rec_te, &rec[0], &rec[1], mode);
+    moments.rec_te += moment(&rec[0], &rec[1], mode);
 }
 
 fn add_class(
@@ -264,16 +274,16 @@ fn add_class(
     mode: &ModeMoments,
     (tensor, lensing): (f64, f64),
 ) {
-    for x in 0..3 {
-        add(&mut moments.rec[x], &rec[x], &rec[x], mode);
-        add(&mut moments.truth[x], &truth[x], &truth[x], mode);
-        let err = [0, 1].map(|part| [0, 1, 2].map(|k| rec[x][part][k] - truth[x][part][k]));
-        add(&mut moments.err[x], &err, &err, mode);
+    for (x, (rows, true_rows)) in rec.iter().zip(truth).enumerate() {
+        moments.rec[x] += moment(rows, rows, mode);
+        moments.truth[x] += moment(true_rows, true_rows, mode);
+        let err = [0, 1].map(|part| [0, 1, 2].map(|k| rows[part][k] - true_rows[part][k]));
+        moments.err[x] += moment(&err, &err, mode);
     }
-    add(&mut moments.rec_te, &rec[0], &rec[1], mode);
-    add(&mut moments.truth_te, &truth[0], &truth[1], mode);
-    for part in 0..2 {
-        let b = truth[2][part][2].norm_sqr();
+    moments.rec_te += moment(&rec[0], &rec[1], mode);
+    moments.truth_te += moment(&truth[0], &truth[1], mode);
+    for row in &truth[2] {
+        let b = row[2].norm_sqr();
         moments.tensor_bb += 0.5 * b * tensor;
         moments.lensing_bb += 0.5 * b * lensing;
     }

@@ -44,23 +44,28 @@ fn pairs(ex: &ExactResult, mc: &McResult) -> Vec<(String, f64, f64, f64)> {
 }
 
 #[test]
-#[ignore = "scratch"]
-fn scratch_print() {
-    for (law, n, rec) in [
-        (PhaseLaw::Constant, 1, None),
-        (PhaseLaw::Linear, 1, Some(Reconstruction::Monochromatic)),
-        (PhaseLaw::Linear, 5, Some(Reconstruction::Extended)),
+fn constant_law_monochromatic_is_unbiased_and_the_mc_agrees() {
+    let config = McConfig {
+        n_maps: 100,
+        ..paper(PhaseLaw::Constant, 1, None)
+    };
+    let ex = exact_of(&config);
+    let s = &ex.summary;
+    for (name, v) in [
+        ("leakage", s.leakage),
+        ("bias_tt", s.bias_tt),
+        ("bias_ee", s.bias_ee),
+        ("bias_bb", s.bias_bb),
+        ("vis_rel_err_i", s.vis_rel_err_i),
+        ("eb_leakage_reconstruction", s.eb_leakage_reconstruction),
     ] {
-        let config = McConfig {
-            n_maps: 400,
-            ..paper(law, n, rec)
-        };
-        let ex = exact_of(&config);
-        let mc = run(&config).unwrap();
-        println!("{:?}", ex.summary);
-        println!("mc {:?}", mc.summary);
-        for (name, e, m, s) in pairs(&ex, &mc) {
-            println!("{name:12} exact {e:.5e} mc {m:.5e} pull {:.2}", (m - e) / s);
-        }
+        assert!(v <= 1e-10, "{name} = {v}");
     }
+    let mc = run(&config).unwrap();
+    let pulls: Vec<f64> = pairs(&ex, &mc)
+        .iter()
+        .map(|(_, e, m, sigma)| (m - e) / sigma)
+        .collect();
+    let within = pulls.iter().filter(|p| p.abs() <= 3.0).count();
+    assert!(within * 100 >= 95 * pulls.len(), "{pulls:?}");
 }

@@ -42,7 +42,7 @@ impl Parser<'_> {
             self.err(
                 v.span(),
                 stage,
-                &format!("given, but \"{stage}\" is not in stages"),
+                format!("given, but \"{stage}\" is not in stages"),
             );
         }
         let tables: Vec<(String, &Val<'_>)> = match v.get_ref().as_array() {

@@ -262,6 +262,46 @@ where = { phase_law = ["linear"], n_subbands = [1, 5] }
 }
 
 #[test]
+fn exact_subsets_work_like_mc_subsets() {
+    let text = r#"
+name = "s"
+stages = ["analytic", "exact", "mc"]
+ell = [100]
+[axes]
+phase_law = ["constant", "linear"]
+n_subbands = [1, 3, 5]
+[mc]
+where = { n_subbands = 1 }
+[[exact]]
+where = { phase_law = "constant" }
+[[exact]]
+where = { phase_law = ["linear"], n_subbands = [3, 5] }
+"#;
+    let spec = parse_spec(text, "t.toml").unwrap();
+    assert_eq!(spec.stages, ["analytic", "exact", "mc"]);
+    let e = bbi_sweep::estimate(&spec, None);
+    assert_eq!((e.n_points, e.n_mc_points, e.n_exact_points), (6, 2, 5));
+    let e = err(&text.replace("n_subbands = [3, 5] }", "n_subbands = [2] }"));
+    assert!(
+        e.contains("t.toml:13:48: exact[1].where.n_subbands = [2]: matches no point"),
+        "{e}"
+    );
+    let e = err(&text.replace(r#""exact", "mc"]"#, r#""mc"]"#));
+    assert!(
+        e.contains(r#"t.toml:10:1: exact = [[exact]]: given, but "exact" is not in stages"#),
+        "{e}"
+    );
+    // A spec without the exact stage keeps the hash it had before the stage existed.
+    let without = text
+        .split("[[exact]]")
+        .next()
+        .unwrap()
+        .replace(r#""exact", "#, "");
+    let json = parse_spec(&without, "t.toml").unwrap().normalized_json();
+    assert!(!json.contains("exact"), "{json}");
+}
+
+#[test]
 fn the_documented_example_parses() {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/sweeps.md");
     let doc = std::fs::read_to_string(path).unwrap();

@@ -5,7 +5,7 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 
-use bbi_results::schema::{Table, col};
+use bbi_results::schema::{SCHEMA_VERSION, Table, col};
 use bbi_results::{Manifest, Provenance, RunRecord, Shard, Spec};
 use bbi_sweep::ArrowSchema as _;
 use bbi_sweep::{
@@ -420,7 +420,7 @@ fn type_name(t: &arrow_schema::DataType) -> &'static str {
 #[test]
 fn docs_schema_md_agrees_with_the_written_tables() {
     let doc = documented();
-    assert_eq!(doc.len(), 4, "{:?}", doc.keys());
+    assert_eq!(doc.len(), Table::ALL.len(), "{:?}", doc.keys());
     let out = tmp("schema");
     run_with(2, &smoke(), &opts(&out, false, None)).unwrap();
     for t in Table::ALL {
@@ -452,7 +452,7 @@ fn docs_schema_md_agrees_with_the_written_tables() {
             .key_value_metadata()
             .unwrap();
         let get = |k: &str| kv.iter().find(|x| x.key == k).and_then(|x| x.value.clone());
-        assert_eq!(get("bbi.schema_version").as_deref(), Some("1"));
+        assert_eq!(get("bbi.schema_version").as_deref(), Some(SCHEMA_VERSION));
         assert_eq!(get("bbi.git_sha").as_deref(), Some("0123abcd"));
         assert_eq!(get("bbi.spec_hash"), Some(smoke().hash()));
         assert_eq!(get("bbi.table").as_deref(), Some(t.name()));
