@@ -103,7 +103,7 @@ pub struct ModeMoments {
 
 /// One kernel sample seen from its mode: target index (point · n_freq + node), kernel
 /// value, and whether the target sees the mode's mirror S̃(−w) = S̃*(w).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct ModeEntry {
     /// Target (point, node) index.
     pub target: u32,
@@ -271,26 +271,44 @@ impl UvEngine {
             starts[j + 1] += starts[j];
         }
         let mut next = starts.clone();
-        let mut entries = vec![
-            ModeEntry {
-                target: 0,
-                kernel: 0.0,
-                mirrored: false
-            };
-            self.entry_mode.len()
-        ];
-        for (t, target) in self.targets.iter().enumerate() {
-            for e in target.start..target.end {
-                let slot = &mut next[self.entry_mode[e] as usize];
-                entries[*slot] = ModeEntry {
-                    target: t as u32,
-                    kernel: self.entry_kernel[e],
-                    mirrored: e >= target.split,
-                };
-                *slot += 1;
-            }
+        let mut entries = vec![ModeEntry::default(); self.entry_mode.len()];
+        for (mode, entry) in self.samples() {
+            let slot = &mut next[mode as usize];
+            entries[*slot] = entry;
+            *slot += 1;
         }
         (starts, entries)
+    }
+
+    /// The kernel samples of each baseline point (`n_freq` consecutive targets), as
+    /// (mode, sample) sorted by mode: the order in which one point's weights stay in cache
+    /// while each mode's sum is formed.
+    pub fn entries_by_point(&self) -> Vec<Vec<(u32, ModeEntry)>> {
+        let mut out: Vec<Vec<(u32, ModeEntry)>> =
+            vec![Vec::new(); self.targets.len() / self.n_freq.max(1)];
+        for (mode, entry) in self.samples() {
+            out[entry.target as usize / self.n_freq].push((mode, entry));
+        }
+        for point in &mut out {
+            point.sort_by_key(|(mode, _)| *mode);
+        }
+        out
+    }
+
+    /// Every kernel sample as (mode, sample), target-major.
+    fn samples(&self) -> impl Iterator<Item = (u32, ModeEntry)> + '_ {
+        self.targets.iter().enumerate().flat_map(move |(t, target)| {
+            (target.start..target.end).map(move |e| {
+                (
+                    self.entry_mode[e],
+                    ModeEntry {
+                        target: t as u32,
+                        kernel: self.entry_kernel[e],
+                        mirrored: e >= target.split,
+                    },
+                )
+            })
+        })
     }
 
     /// Draws one Gaussian realization of every mode (6 standard normals per mode).

@@ -8,6 +8,7 @@
 //! its TT, EE, BB and TE parts, kept apart so that an unpolarized or an E-only sky is a
 //! sum of the same terms.
 
+use nalgebra::DMatrix;
 use num_complex::Complex64;
 
 use crate::exact::operator::{Operator, ROWS_PER_CLASS};
@@ -82,16 +83,17 @@ pub(crate) fn class_moments(
         step * step
     };
     let mut out = vec![ClassMoments::default(); n_classes];
-    let mut chi = vec![0.0; 6 * operator.n_rows];
+    let width = 6 * operator.n_rows;
+    let all_chi = chi_of_modes(pipeline, operator);
     let mut truth = vec![(0.0, 0.0); n_classes];
     for (j, mode) in pipeline.engine.mode_moments().iter().enumerate() {
         let here = &entries[starts[j]..starts[j + 1]];
-        accumulate_chi(operator, here, &mut chi);
+        let chi = &all_chi[j * width..(j + 1) * width];
         let touched = truth_kernels(here, n_freq, n_classes, &weights, &mut truth);
         let tensor = templates.tensor.cl(mode.ell).bb * step2;
         let lensing = templates.lensing.cl(mode.ell).bb * step2;
         for (c, moments) in out.iter_mut().enumerate() {
-            let rows = class_rows(&chi, operator.n_rows, c, angles[c], mode);
+            let rows = class_rows(chi, operator.n_rows, c, angles[c], mode);
             if truth[c] == (0.0, 0.0) {
                 add_reconstructed(moments, &rows, mode);
             } else {
@@ -114,16 +116,40 @@ fn pipeline_omega(pipeline: &Pipeline) -> f64 {
     .map_or(f64::NAN, |b| b.omega_sr)
 }
 
-/// χ of every row for one mode (interleaved re, im): Σ over its kernel samples of K·H
-/// (H̄ when mirrored).
-fn accumulate_chi(operator: &Operator, here: &[ModeEntry], chi: &mut [f64]) {
-    chi.fill(0.0);
-    for e in here {
-        let h = operator.target(e.target as usize, e.mirrored);
-        for (x, w) in chi.iter_mut().zip(h) {
-            *x += e.kernel * w;
+/// χ of every row for every mode (mode-major, interleaved re, im): Σ over the mode's
+/// kernel samples of K·H (H̄ when mirrored). Per baseline point, its modes' χ are one
+/// matrix product H_p K_pᵀ of the point's n_freq targets' weights with the (sparse but
+/// small) kernel matrix of its modes: a dense product runs at the machine's vector speed,
+/// several times faster than the sample-by-sample sums it replaces.
+fn chi_of_modes(pipeline: &Pipeline, operator: &Operator) -> Vec<f64> {
+    let width = 6 * operator.n_rows;
+    let n_freq = pipeline.nodes.len();
+    let mut chi = vec![0.0; pipeline.engine.n_modes() * width];
+    for (p, point) in pipeline.engine.entries_by_point().iter().enumerate() {
+        let modes: Vec<u32> = point.chunk_by(|a, b| a.0 == b.0).map(|r| r[0].0).collect();
+        let mut sums = DMatrix::<f64>::zeros(width, modes.len());
+        for mirrored in [false, true] {
+            let mut kernel = DMatrix::<f64>::zeros(n_freq, modes.len());
+            let mut any = false;
+            for (m, run) in point.chunk_by(|a, b| a.0 == b.0).enumerate() {
+                for (_, e) in run.iter().filter(|(_, e)| e.mirrored == mirrored) {
+                    kernel[(e.target as usize % n_freq, m)] += e.kernel;
+                    any = true;
+                }
+            }
+            if any {
+                let h = operator.targets(p * n_freq, n_freq, mirrored);
+                sums.gemm(1.0, &h, &kernel, 1.0);
+            }
+        }
+        for (&mode, column) in modes.iter().zip(sums.as_slice().chunks_exact(width)) {
+            let row = &mut chi[mode as usize * width..][..width];
+            for (x, s) in row.iter_mut().zip(column) {
+                *x += s;
+            }
         }
     }
+    chi
 }
 
 /// Band-weighted kernels (Σ w_f K direct, Σ w_f K mirrored) of the true broadband

@@ -7,7 +7,7 @@
 //! row r (class c, component Re/Im of I, Q, U), complex weights H[r; p, f, s] with
 //! row r = Re Σ_{p,f,s} H[r; p, f, s] V_{p,s}(x_f).
 
-use nalgebra::DMatrix;
+use nalgebra::{DMatrix, DMatrixView};
 use num_complex::Complex64;
 
 use crate::pipeline::Pipeline;
@@ -44,15 +44,12 @@ impl Operator {
         }
     }
 
-    /// The weights of target `t` (all Stokes, all rows), conjugated if `mirrored`.
-    pub(crate) fn target(&self, t: usize, mirrored: bool) -> &[f64] {
+    /// The weights of `count` consecutive targets from `first` as a (6 n_rows) × count
+    /// column-major matrix, conjugated if `mirrored`.
+    pub(crate) fn targets(&self, first: usize, count: usize, mirrored: bool) -> DMatrixView<'_, f64> {
         let len = 6 * self.n_rows;
-        let all = if mirrored {
-            &self.conjugate
-        } else {
-            &self.weights
-        };
-        &all[t * len..(t + 1) * len]
+        let all = if mirrored { &self.conjugate } else { &self.weights };
+        DMatrixView::from_slice(&all[first * len..(first + count) * len], len, count)
     }
 }
 
