@@ -51,6 +51,11 @@ fn fields_help() -> String {
 pub(super) fn field_line(out: &mut String, name: &str, text: &str) {
     const INDENT: usize = 20;
     let mut line = format!("  {name:<18}");
+    if name.chars().count() >= 18 {
+        // A long name gets a line of its own, the text below it.
+        let _ = writeln!(out, "{}", line.trim_end());
+        line = " ".repeat(INDENT);
+    }
     for word in text.split_whitespace() {
         if line.chars().count() + 1 + word.chars().count() > 90 && line.trim().len() > name.len() {
             let _ = writeln!(out, "{}", line.trim_end());

@@ -37,7 +37,8 @@ pub fn csv_field(text: &str) -> String {
 ///
 /// bbi evaluates the bandwidth-smearing physics of Charlassier et al. (A&A 2010):
 /// the smearing penalty K_sp, virtual sub-band inefficiency and I→polarization leakage,
-/// one configuration at a time (`eval`, `mc`) or over design grids (`sweep`).
+/// and what a design costs in r, one configuration at a time (`eval`, `mc`, `exact`) or
+/// over design grids (`sweep`).
 #[derive(Debug, Parser)]
 #[command(name = "bbi", version, about, long_about)]
 pub struct Cli {

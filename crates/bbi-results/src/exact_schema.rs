@@ -34,7 +34,7 @@ const fn n(name: &'static str, column: &'static str, doc: &'static str) -> Quant
 }
 
 /// The exact scalars of one point, in output and column order.
-pub static EXACT_SCALARS: [Quantity; 17] = [
+pub static EXACT_SCALARS: [Quantity; 19] = [
     q(
         "leakage",
         "exact_leakage",
@@ -80,6 +80,12 @@ pub static EXACT_SCALARS: [Quantity; 17] = [
         "noise variance of the recombined broadband V̂_I / the monochromatic one",
     ),
     q(
+        "noise_penalty_pol_broadband",
+        "noise_penalty_pol_broadband",
+        "the same for the recombined broadband V̂_Q, V̂_U: what the reconstruction does to the \
+         noise of the B-mode estimate",
+    ),
+    q(
         "bias_tt",
         "exact_bias_tt",
         "mean |C_rec/C_true − 1| of TT over the ℓ bins (the Monte-Carlo rel_err_tt without \
@@ -116,7 +122,13 @@ pub static EXACT_SCALARS: [Quantity; 17] = [
         "sigma_r",
         "sigma_r",
         "Fisher error on r at r = 0: (Σ_b T_b²/ΔC_b²)^(−1/2), ΔC_b = ΔC_ℓ^BI of BB with the \
-         lensing BB as signal variance",
+         lensing BB as signal variance (the paper's noise model, blind to the reconstruction)",
+    ),
+    q(
+        "sigma_r_reconstructed",
+        "sigma_r_reconstructed",
+        "the same with the noise term of ΔC_b multiplied by noise_penalty_pol_broadband: σ(r) \
+         of this reconstruction",
     ),
 ];
 

@@ -109,6 +109,7 @@ impl ExactSummary {
             self.noise_penalty_i,
             self.noise_penalty_pol,
             self.noise_penalty_i_broadband,
+            self.noise_penalty_pol_broadband,
             self.bias_tt,
             self.bias_ee,
             self.bias_bb,
@@ -117,6 +118,7 @@ impl ExactSummary {
             self.pol_power_bias,
             self.r_spurious,
             self.sigma_r,
+            self.sigma_r_reconstructed,
         ]
     }
 }
@@ -246,6 +248,7 @@ mod tests {
             noise_penalty_i: next(),
             noise_penalty_pol: next(),
             noise_penalty_i_broadband: next(),
+            noise_penalty_pol_broadband: next(),
             bias_tt: next(),
             bias_ee: next(),
             bias_bb: next(),
@@ -254,6 +257,7 @@ mod tests {
             pol_power_bias: next(),
             r_spurious: next(),
             sigma_r: next(),
+            sigma_r_reconstructed: next(),
             elapsed_s: 0.5,
         };
         let names: Vec<&str> = EXACT_SCALARS.iter().map(|q| q.name).collect();

@@ -40,6 +40,13 @@ pub(crate) fn evaluate(
     let template: Vec<f64> = bins.iter().map(|b| b.tensor_bb_r1).collect();
     let spurious: Vec<f64> = bins.iter().map(|b| b.cl_rec_bb - b.cl_true_bb).collect();
     let delta_cl: Vec<f64> = bins.iter().map(|b| b.delta_cl_bi_bb).collect();
+    // ΔC_ℓ^BI is sample variance + noise: scale the noise by what the reconstruction does.
+    let delta_cl_rec: Vec<f64> = bins
+        .iter()
+        .map(|b| {
+            b.delta_cl_bi_bb + b.delta_cl_bi_noise_bb * (penalties.pol_broadband - 1.0)
+        })
+        .collect();
     let summary = ExactSummary {
         leakage: ratio(
             sum(&|m| m.rec[1].tt() + m.rec[2].tt()),
@@ -54,6 +61,7 @@ pub(crate) fn evaluate(
         noise_penalty_i: penalties.i,
         noise_penalty_pol: penalties.pol,
         noise_penalty_i_broadband: penalties.i_broadband,
+        noise_penalty_pol_broadband: penalties.pol_broadband,
         bias_tt: bias(&|b| (b.cl_rec_tt, b.cl_true_tt)),
         bias_ee: bias(&|b| (b.cl_rec_ee, b.cl_true_ee)),
         bias_bb: bias(&|b| (b.cl_rec_bb, b.cl_true_bb)),
@@ -62,6 +70,7 @@ pub(crate) fn evaluate(
         pol_power_bias: ratio(sum(&|m| pol(&m.rec)), sum(&|m| pol(&m.truth))),
         r_spurious: bbi_physics::r_spurious(&template, &spurious, &delta_cl)?,
         sigma_r: bbi_physics::sigma_r(&template, &delta_cl)?,
+        sigma_r_reconstructed: bbi_physics::sigma_r(&template, &delta_cl_rec)?,
         elapsed_s: 0.0,
     };
     Ok(ExactResult { summary, bins })

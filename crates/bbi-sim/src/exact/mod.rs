@@ -57,6 +57,8 @@ pub struct ExactSummary {
     pub noise_penalty_pol: f64,
     /// Noise variance of the recombined broadband V̂_I / the monochromatic one.
     pub noise_penalty_i_broadband: f64,
+    /// The same for the recombined broadband V̂_Q, V̂_U.
+    pub noise_penalty_pol_broadband: f64,
     /// Mean |C_rec/C_true − 1| of TT over the bins.
     pub bias_tt: f64,
     /// The same for EE.
@@ -73,6 +75,8 @@ pub struct ExactSummary {
     pub r_spurious: f64,
     /// Fisher error on r from ΔC_ℓ^BI (lensing BB as signal variance, r = 0).
     pub sigma_r: f64,
+    /// The same with the noise of ΔC_ℓ^BI scaled by `noise_penalty_pol_broadband`.
+    pub sigma_r_reconstructed: f64,
     /// Wall time of the evaluation, s.
     pub elapsed_s: f64,
 }

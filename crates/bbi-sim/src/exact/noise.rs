@@ -16,6 +16,8 @@ pub(crate) struct Penalties {
     pub(crate) pol: f64,
     /// Variance of the recombined broadband V̂_I (Re + Im).
     pub(crate) i_broadband: f64,
+    /// Variance of the recombined broadband V̂_Q, V̂_U (Re + Im).
+    pub(crate) pol_broadband: f64,
 }
 
 /// Component indices (Re, Im) of I and of Q, U in a class's broadband columns.
@@ -34,8 +36,8 @@ pub(crate) fn penalties(pipeline: &Pipeline) -> Penalties {
                 .collect()
         })
     };
-    let broadband = |solver: &Solver, layout: &Layout| {
-        mean_variance(n, &I_COMPONENTS, |c, e| {
+    let broadband = |solver: &Solver, layout: &Layout, components: &[usize]| {
+        mean_variance(n, components, |c, e| {
             let cols: Vec<(usize, f64)> = layout
                 .broadband_columns(c, e)
                 .into_iter()
@@ -48,7 +50,8 @@ pub(crate) fn penalties(pipeline: &Pipeline) -> Penalties {
     Penalties {
         i: own(&I_COMPONENTS) / mono_i,
         pol: own(&POL_COMPONENTS) / mono_pol,
-        i_broadband: broadband(&pipeline.solver, layout) / mono_i,
+        i_broadband: broadband(&pipeline.solver, layout, &I_COMPONENTS) / mono_i,
+        pol_broadband: broadband(&pipeline.solver, layout, &POL_COMPONENTS) / mono_pol,
     }
 }
 
