@@ -162,6 +162,33 @@ fn dry_run_reports_time_and_memory_in_units() {
     assert!(said.contains(" KiB") || said.contains(" MiB"), "{said}");
 }
 
+/// Each point fits (4 GiB of samples), eight at once do not: the run is refused before
+/// anything is written, naming a thread count that fits.
+#[test]
+fn threads_times_the_largest_point_must_fit() {
+    let dir = scratch("threads-memory");
+    let spec = dir.join("heavy.toml");
+    std::fs::write(
+        &spec,
+        "name = \"heavy\"\nstages = [\"mc\"]\n[fixed]\nn_maps = 200000\n\
+         [axes]\nfwhm_deg = [10, 11, 12, 13, 14, 15, 16, 17]\n",
+    )
+    .unwrap();
+    let out_dir = dir.join("o");
+    let args = [
+        "sweep",
+        path_str(&spec),
+        "--out",
+        path_str(&out_dir),
+        "--threads",
+        "8",
+    ];
+    let (out, _) = bounded(&args, Duration::from_secs(60));
+    let err = refused(&out, &args, "--threads 8");
+    assert!(err.contains("use --threads 5 or fewer"), "{err}");
+    assert!(!out_dir.exists(), "nothing is written");
+}
+
 #[test]
 fn a_results_folder_has_one_writer() {
     let dir = scratch("locked");

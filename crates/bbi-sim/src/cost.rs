@@ -10,6 +10,10 @@ use crate::{McConfig, SimError};
 /// designed for, leaving room for parallel sweep points.
 pub const MAX_RUN_BYTES: f64 = 8.0 * 1024.0 * 1024.0 * 1024.0;
 
+/// Largest memory a whole sweep may use at once (its points in parallel): the 24 GiB of
+/// the machines bbi is designed for.
+pub const MAX_SWEEP_BYTES: f64 = 3.0 * MAX_RUN_BYTES;
+
 /// Longest a run may take, in core-seconds (one core-week): beyond it a sweep point
 /// would never finish and the configuration is almost surely a mistake.
 pub const MAX_RUN_CORE_SECONDS: f64 = 7.0 * 86_400.0;

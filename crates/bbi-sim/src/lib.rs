@@ -31,7 +31,9 @@ pub use bbi_results::PhaseScheme;
 pub use config::{
     ClassRow, McConfig, McResult, McSummary, Reconstruction, SampleCount, SimError, SpectrumRow,
 };
-pub use cost::{Cost, MAX_RUN_BYTES, MAX_RUN_CORE_SECONDS, human_bytes, human_seconds};
+pub use cost::{
+    Cost, MAX_RUN_BYTES, MAX_RUN_CORE_SECONDS, MAX_SWEEP_BYTES, human_bytes, human_seconds,
+};
 pub use design::MAX_CONDITION_NUMBER;
 pub use exact::{ExactBin, ExactResult, ExactSummary, Sensitivity, exact};
 pub use params::{bandpass, instrument, kernel_model};

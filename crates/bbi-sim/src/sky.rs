@@ -297,18 +297,21 @@ impl UvEngine {
 
     /// Every kernel sample as (mode, sample), target-major.
     fn samples(&self) -> impl Iterator<Item = (u32, ModeEntry)> + '_ {
-        self.targets.iter().enumerate().flat_map(move |(t, target)| {
-            (target.start..target.end).map(move |e| {
-                (
-                    self.entry_mode[e],
-                    ModeEntry {
-                        target: t as u32,
-                        kernel: self.entry_kernel[e],
-                        mirrored: e >= target.split,
-                    },
-                )
+        self.targets
+            .iter()
+            .enumerate()
+            .flat_map(move |(t, target)| {
+                (target.start..target.end).map(move |e| {
+                    (
+                        self.entry_mode[e],
+                        ModeEntry {
+                            target: t as u32,
+                            kernel: self.entry_kernel[e],
+                            mirrored: e >= target.split,
+                        },
+                    )
+                })
             })
-        })
     }
 
     /// Draws one Gaussian realization of every mode (6 standard normals per mode).

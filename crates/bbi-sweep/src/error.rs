@@ -35,13 +35,19 @@ pub enum SweepError {
     /// Shard folders that cannot be merged into one complete dataset (bad input).
     #[error("{0}")]
     Merge(String),
+    /// The run would need more memory than a sweep may use (bad input: fewer threads).
+    #[error("{0}")]
+    TooLarge(String),
 }
 
 impl SweepError {
     /// Whether the error comes from the user's input (spec, folders, shard arguments)
     /// rather than from the machine: the binary maps these to exit code 2.
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, Self::Spec(_) | Self::Conflict(_) | Self::Merge(_))
+        matches!(
+            self,
+            Self::Spec(_) | Self::Conflict(_) | Self::Merge(_) | Self::TooLarge(_)
+        )
     }
 
     /// A held folder lock is a conflict (bad input: another run owns the folder); other

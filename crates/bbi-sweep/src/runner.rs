@@ -127,19 +127,16 @@ fn exact_cost(p: &Point) -> bbi_sim::Cost {
     McConfig::from_params(p, p.seed).map_or_else(|_| bbi_sim::Cost::default(), |c| c.exact_cost())
 }
 
-/// The core-seconds of the MC and exact stages a point gets.
-fn stage_cost_s(want: Wants, p: &Point) -> f64 {
-    let mc = if want.mc {
-        mc_cost(p).core_seconds
-    } else {
-        0.0
-    };
-    let exact = if want.exact {
-        exact_cost(p).core_seconds
-    } else {
-        0.0
-    };
-    mc + exact
+/// The core-seconds of the MC and exact stages a point gets, and the larger of their
+/// peak memories in bytes.
+fn stage_cost(want: Wants, p: &Point) -> (f64, f64) {
+    let none = bbi_sim::Cost::default;
+    let mc = if want.mc { mc_cost(p) } else { none() };
+    let exact = if want.exact { exact_cost(p) } else { none() };
+    (
+        mc.core_seconds + exact.core_seconds,
+        mc.bytes.max(exact.bytes),
+    )
 }
 
 fn analytic_cost_s(spec: &Spec, p: &Point, kernels: bool) -> f64 {
@@ -294,7 +291,7 @@ fn chunks(spec: &Spec, grid: &Grid, ids: &[u64]) -> Vec<Vec<u64>> {
     for &id in ids {
         let p = grid.point(id);
         let want = wants(spec, &p);
-        cost += analytic_cost_s(spec, &p, want.kernels) + stage_cost_s(want, &p);
+        cost += analytic_cost_s(spec, &p, want.kernels) + stage_cost(want, &p).0;
         cur.push(id);
         if cur.len() >= spec.row_group_points || cost >= CHUNK_COST_S {
             out.push(std::mem::take(&mut cur));
@@ -305,6 +302,40 @@ fn chunks(spec: &Spec, grid: &Grid, ids: &[u64]) -> Vec<Vec<u64>> {
         out.push(cur);
     }
     out
+}
+
+/// The peak memory in bytes of the most demanding point of `ids`, and how many points
+/// have an MC or exact stage (analytic points are small: none without those stages).
+fn peak_point_bytes(spec: &Spec, grid: &Grid, ids: &[u64]) -> (f64, usize) {
+    if !spec.runs_mc() && !spec.runs_exact() {
+        return (0.0, 0);
+    }
+    ids.par_iter()
+        .map(|&id| {
+            let p = grid.point(id);
+            let want = wants(spec, &p);
+            (stage_cost(want, &p).1, usize::from(want.mc || want.exact))
+        })
+        .reduce(|| (0.0, 0), |a, b| (a.0.max(b.0), a.1 + b.1))
+}
+
+/// Refuses a run whose `threads` points at once could need more than
+/// [`MAX_SWEEP_BYTES`](bbi_sim::MAX_SWEEP_BYTES), naming a thread count that fits
+/// (`threads`: at most the threads, at most the MC and exact points).
+fn check_memory(max_point_bytes: f64, threads: usize) -> Result<(), SweepError> {
+    let limit = bbi_sim::MAX_SWEEP_BYTES;
+    let total = max_point_bytes * threads as f64;
+    if total <= limit {
+        return Ok(());
+    }
+    let fits = (limit / max_point_bytes).floor().max(1.0);
+    Err(SweepError::TooLarge(format!(
+        "--threads {threads}: {threads} points at once may need {} ({} for the largest \
+         point), more than the {} a sweep may use; use --threads {fits} or fewer",
+        bbi_sim::human_bytes(total),
+        bbi_sim::human_bytes(max_point_bytes),
+        bbi_sim::human_bytes(limit),
+    )))
 }
 
 /// Batches of earlier runs: the parts if any (flag true), else complete final tables.
@@ -437,14 +468,16 @@ pub fn run_sweep(spec: &Spec, opts: &RunOptions<'_>) -> Result<RunSummary, Sweep
         .map_or(0, |d| d.as_secs());
     let start = Instant::now();
     validate_points(spec, opts.shard)?;
+    let grid = Grid::new(spec);
+    let planned = grid.ids(opts.shard);
+    let (peak_bytes, heavy) = peak_point_bytes(spec, &grid, &planned);
+    check_memory(peak_bytes, rayon::current_num_threads().min(heavy))?;
     // Held until the run returns: a second writer into the folder is refused, not mixed in.
     let _lock = ResultsDir::new(&opts.out_dir)
         .lock()
         .map_err(SweepError::locked)?;
     let mut manifest = prepare(spec, opts)?;
     let out = &opts.out_dir;
-    let grid = Grid::new(spec);
-    let planned = grid.ids(opts.shard);
     let (mut done_batches, from_parts) = previous(out)?;
     let todo = still_to_run(out, &done_batches, &planned)?;
     let n_resumed = (planned.len() - todo.len()) as u64;

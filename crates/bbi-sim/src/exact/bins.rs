@@ -43,9 +43,7 @@ pub(crate) fn evaluate(
     // ΔC_ℓ^BI is sample variance + noise: scale the noise by what the reconstruction does.
     let delta_cl_rec: Vec<f64> = bins
         .iter()
-        .map(|b| {
-            b.delta_cl_bi_bb + b.delta_cl_bi_noise_bb * (penalties.pol_broadband - 1.0)
-        })
+        .map(|b| b.delta_cl_bi_bb + b.delta_cl_bi_noise_bb * (penalties.pol_broadband - 1.0))
         .collect();
     let summary = ExactSummary {
         leakage: ratio(

@@ -46,9 +46,18 @@ impl Operator {
 
     /// The weights of `count` consecutive targets from `first` as a (6 n_rows) × count
     /// column-major matrix, conjugated if `mirrored`.
-    pub(crate) fn targets(&self, first: usize, count: usize, mirrored: bool) -> DMatrixView<'_, f64> {
+    pub(crate) fn targets(
+        &self,
+        first: usize,
+        count: usize,
+        mirrored: bool,
+    ) -> DMatrixView<'_, f64> {
         let len = 6 * self.n_rows;
-        let all = if mirrored { &self.conjugate } else { &self.weights };
+        let all = if mirrored {
+            &self.conjugate
+        } else {
+            &self.weights
+        };
         DMatrixView::from_slice(&all[first * len..(first + count) * len], len, count)
     }
 }
