@@ -250,9 +250,9 @@ fn add(target: &mut Parts, rows: &[Projection; 2], other: &[Projection; 2], mode
 
 /// [`add_class`] for a mode that the class's true visibility does not see (truth = 0).
 fn add_reconstructed(moments: &mut ClassMoments, rec: &[[Projection; 2]; 3], mode: &ModeMoments) {
-    for x in 0..3 {
-        add(&mut moments.rec[x], &rec[x], &rec[x], mode);
-        add(&mut moments.err[x], &rec[x], &rec[x], mode);
+    for (x, r) in rec.iter().enumerate() {
+        add(&mut moments.rec[x], r, r, mode);
+        add(&mut moments.err[x], r, r, mode);
     }
     add(&mut moments.rec_te, &rec[0], &rec[1], mode);
 }
@@ -272,8 +272,8 @@ fn add_class(
     }
     add(&mut moments.rec_te, &rec[0], &rec[1], mode);
     add(&mut moments.truth_te, &truth[0], &truth[1], mode);
-    for part in 0..2 {
-        let b = truth[2][part][2].norm_sqr();
+    for part in &truth[2] {
+        let b = part[2].norm_sqr();
         moments.tensor_bb += 0.5 * b * tensor;
         moments.lensing_bb += 0.5 * b * lensing;
     }
