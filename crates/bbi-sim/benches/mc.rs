@@ -1,11 +1,13 @@
 //! The paper's configuration (16 horns, 15°, 90 GHz, 20% Gaussian band, linear shifters,
 //! extended matrix with 5 sub-bands, N_d = 4× unknowns, 32 frequency nodes, 100 maps)
-//! end to end and by stage. Goal: the whole run under 2 s on one core.
+//! end to end and by stage. Goal: the whole run under 2 s on one core. The exact engine
+//! beside a 20-map Monte-Carlo of the same configuration, for the paper's configuration
+//! and for the constant-law monochromatic one.
 
 use std::hint::black_box;
 
 use bbi_physics::PhaseLaw;
-use bbi_sim::{McConfig, Pipeline, run};
+use bbi_sim::{McConfig, Pipeline, Sensitivity, exact, run};
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::DMatrix;
 
@@ -50,6 +52,28 @@ fn bench(c: &mut Criterion) {
     group.bench_function("solve_200_columns", |b| {
         b.iter(|| pipeline.solve(black_box(&batch)));
     });
+    group.finish();
+
+    bench_exact(c);
+}
+
+/// The exact engine (no map drawn) against a 20-map Monte-Carlo of the same instrument.
+fn bench_exact(c: &mut Criterion) {
+    let sensitivity = Sensitivity::default();
+    let mut group = c.benchmark_group("exact_vs_mc");
+    group.sample_size(10);
+    for (name, config) in [("paper", paper()), ("constant_mono", McConfig::default())] {
+        let mc = McConfig {
+            n_maps: 20,
+            ..config.clone()
+        };
+        group.bench_function(format!("exact_{name}"), |b| {
+            b.iter(|| exact(black_box(&config), &sensitivity).unwrap());
+        });
+        group.bench_function(format!("mc_20_maps_{name}"), |b| {
+            b.iter(|| run(black_box(&mc)).unwrap());
+        });
+    }
     group.finish();
 }
 

@@ -125,19 +125,7 @@ fn stages(pipeline: &Pipeline, config: &McConfig) -> Stages {
         }
     }
     let (all, intensity) = (pipeline.solve(&all), pipeline.solve(&intensity));
-    let angles: Vec<(f64, f64)> = classes_of(config)
-        .iter()
-        .map(|c| (2.0 * c.angle()).sin_cos())
-        .collect();
-    let ieb = (0..n_maps)
-        .map(|m| {
-            let v = pipeline.broadband(&all, m);
-            v.iter()
-                .zip(&angles)
-                .map(|([i, q, u], (s2, c2))| [*i, c2 * q + s2 * u, -s2 * q + c2 * u])
-                .collect()
-        })
-        .collect();
+    let ieb = broadband_ieb(pipeline, config, &all);
     let leak_pol = (0..n_maps)
         .map(|m| {
             let v = pipeline.broadband(&intensity, m);
@@ -151,6 +139,28 @@ fn stages(pipeline: &Pipeline, config: &McConfig) -> Stages {
     }
 }
 
+/// The broadband (I, E, B) [column][class] of every column of a solution, E and B on each
+/// class's angle as the estimator rotates them.
+fn broadband_ieb(
+    pipeline: &Pipeline,
+    config: &McConfig,
+    solution: &DMatrix<f64>,
+) -> Vec<Vec<[Complex64; 3]>> {
+    let angles: Vec<(f64, f64)> = classes_of(config)
+        .iter()
+        .map(|c| (2.0 * c.angle()).sin_cos())
+        .collect();
+    (0..solution.ncols())
+        .map(|m| {
+            let v = pipeline.broadband(solution, m);
+            v.iter()
+                .zip(&angles)
+                .map(|([i, q, u], (s2, c2))| [*i, c2 * q + s2 * u, -s2 * q + c2 * u])
+                .collect()
+        })
+        .collect()
+}
+
 /// One MC bin value against its exact expectation.
 #[derive(Debug, Clone)]
 struct Compared {
@@ -158,7 +168,7 @@ struct Compared {
     s: usize,
     /// Exact expectation of the MC value: C_in · rec/true.
     expected: f64,
-    /// The MC value of `run`.
+    /// The MC value (`Pipeline::run`, as `run` returns it).
     mc: f64,
     /// Standard error of the MC value: the scatter of its per-map values over √N_maps.
     sigma: f64,
@@ -276,10 +286,10 @@ impl Case {
         let ex = exact_of(&config);
         let pipeline = Pipeline::new(&config).unwrap();
         let mc = pipeline.run();
-        if let Some(net) = config.net_uk_sqrt_s {
+        if config.net_uk_sqrt_s.is_some() {
+            // `noisy` spread the observing time over the N_d it predicted.
             let t = config.sample_time_s * pipeline.n_samples() as f64;
             assert!((t / Sensitivity::default().observing_time_s - 1.0).abs() < 1e-12);
-            assert!(net > 0.0);
         }
         let maps = stages(&pipeline, &config);
         let bins = bin_classes(&config);
@@ -645,9 +655,9 @@ fn top_hat_band_mc_means_are_the_exact_expectations() {
 /// as 1/√N_maps. Statistic: the mean gap of [`mean_gap`] over the bins of the five cases
 /// of these tests (independent seeds 1–5, noise-free and noisy) with 100 maps (averaged
 /// over the four disjoint 100-map blocks of each run) over the same with all 400.
-/// Expected 2. Its seed-to-seed scatter is 0.45 for one case (12 seeds, measured by the
+/// Expected 2. Its seed-to-seed scatter is 0.44 for one case (12 seeds, measured by the
 /// ignored `full_size_gap_falls_as_one_over_root_n`), 0.2 for five: the tolerance ±0.6 is
-/// 3σ. A floor in the gap (an exact engine off by ≳ 1σ of the 400-map MC in every bin)
+/// 3σ (this statistic is 1.86). A floor in the gap (an exact engine off by ≳ 1σ of the 400-map MC in every bin)
 /// would bring the ratio below 1.4.
 #[test]
 fn mc_gap_to_exact_falls_as_one_over_root_n_maps() {
@@ -780,20 +790,7 @@ fn exact_noise_bias_is_the_reconstructed_noise_power() {
     for m in 0..draws {
         noise.column_mut(m).copy_from_slice(&pipeline.noise(m));
     }
-    let solution = pipeline.solve(&noise);
-    let angles: Vec<(f64, f64)> = classes_of(&case.config)
-        .iter()
-        .map(|c| (2.0 * c.angle()).sin_cos())
-        .collect();
-    let ieb: Vec<Vec<[Complex64; 3]>> = (0..draws)
-        .map(|m| {
-            let v = pipeline.broadband(&solution, m);
-            v.iter()
-                .zip(&angles)
-                .map(|([i, q, u], (s2, c2))| [*i, c2 * q + s2 * u, -s2 * q + c2 * u])
-                .collect()
-        })
-        .collect();
+    let ieb = broadband_ieb(&pipeline, &case.config, &pipeline.solve(&noise));
     let bins = bin_classes(&case.config);
     for c in &case.compared {
         let (_, classes) = locate(&case.ex, &case.mc, &bins, &c.row);
@@ -1005,7 +1002,7 @@ fn full_size_gap_falls_as_one_over_root_n() {
         std_dev(&singles),
         std_dev(&groups)
     );
-    // 12 seeds: σ ≈ 0.45/√12 = 0.13.
+    // 12 seeds: σ ≈ 0.44/√12 = 0.13.
     assert!((1.6..=2.4).contains(&pooled), "pooled ratio {pooled}");
 }
 
@@ -1086,21 +1083,31 @@ fn subband_noise_penalty_table() {
     println!("|---|---|---|---|---|---|---|");
     for turns in [1.0, 4.0, 8.0, 9.7] {
         for n in 1..=6 {
-            let config = McConfig {
-                phase_range_turns: turns,
-                ..paper(PhaseLaw::Linear, n, Some(Reconstruction::Extended))
-            };
-            let s = exact_of(&config).summary;
-            let (n_d, unknowns) = (s.n_samples as f64, s.n_unknowns as f64);
-            let wishart = (n_d - 193.0) / (n_d - unknowns - 1.0);
-            println!(
-                "| {turns} | {n} | {:.3} | {:.3} | {:.3} | {:.4} ({wishart:.4}) | {:.2e} |",
-                s.noise_penalty_i.sqrt(),
-                s.noise_penalty_i_broadband.sqrt(),
-                (n as f64).sqrt(),
-                s.noise_penalty_pol,
-                s.condition_number
-            );
+            print_penalties(turns, n);
         }
     }
+    // n_vsb = 5 over the phase range: for 7–9 turns (N_φ = 15) the phase step reaches π at
+    // a sub-band barycentre.
+    for turns in [2.0, 4.3, 6.1, 7.0, 7.7, 8.3, 9.0, 10.3, 11.0, 12.2] {
+        print_penalties(turns, 5);
+    }
+}
+
+#[allow(clippy::print_stdout, reason = "prints the table quoted in the docs")]
+fn print_penalties(turns: f64, n: usize) {
+    let config = McConfig {
+        phase_range_turns: turns,
+        ..paper(PhaseLaw::Linear, n, Some(Reconstruction::Extended))
+    };
+    let s = exact_of(&config).summary;
+    let (n_d, unknowns) = (s.n_samples as f64, s.n_unknowns as f64);
+    let wishart = (n_d - 193.0) / (n_d - unknowns - 1.0);
+    println!(
+        "| {turns} | {n} | {:.3} | {:.3} | {:.3} | {:.4} ({wishart:.4}) | {:.2e} |",
+        s.noise_penalty_i.sqrt(),
+        s.noise_penalty_i_broadband.sqrt(),
+        (n as f64).sqrt(),
+        s.noise_penalty_pol,
+        s.condition_number
+    );
 }
