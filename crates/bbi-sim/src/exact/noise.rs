@@ -26,6 +26,15 @@ const POL_COMPONENTS: [usize; 4] = [2, 3, 4, 5];
 
 pub(crate) fn penalties(pipeline: &Pipeline) -> Penalties {
     let layout = &pipeline.layout;
+    if layout.kind == Reconstruction::Monochromatic {
+        // The reference itself: every ratio is 1 by definition.
+        return Penalties {
+            i: 1.0,
+            pol: 1.0,
+            i_broadband: 1.0,
+            pol_broadband: 1.0,
+        };
+    }
     let n = pipeline.classes.len();
     let own = |components: &[usize]| {
         mean_variance(n, components, |c, e| {

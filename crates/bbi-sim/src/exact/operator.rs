@@ -30,17 +30,15 @@ impl Operator {
     pub(crate) fn new(pipeline: &Pipeline) -> Self {
         let broadband = broadband_pinv(pipeline);
         let on_integrals = on_band_integrals(pipeline, &broadband);
-        let complex = on_nodes(pipeline, &on_integrals);
-        let flat = |conj: bool| -> Vec<f64> {
-            complex
-                .iter()
-                .flat_map(|w| [w.re, if conj { -w.im } else { w.im }])
-                .collect()
-        };
+        let weights = on_nodes(pipeline, &on_integrals);
+        let conjugate = weights
+            .chunks_exact(2)
+            .flat_map(|w| [w[0], -w[1]])
+            .collect();
         Self {
             n_rows: broadband.nrows(),
-            weights: flat(false),
-            conjugate: flat(true),
+            weights,
+            conjugate,
         }
     }
 
@@ -95,24 +93,31 @@ fn on_band_integrals(pipeline: &Pipeline, broadband: &DMatrix<f64>) -> DMatrix<f
     g
 }
 
-/// H[r; p, f, s] = Σ_δ G[r; p, s, δ] w_f e^{iφ0 δ f(x_f)}.
-fn on_nodes(pipeline: &Pipeline, g: &DMatrix<f64>) -> Vec<Complex64> {
+/// H[r; p, f, s] = Σ_δ G[r; p, s, δ] w_f e^{iφ0 δ f(x_f)}, as interleaved (re, im)
+/// reals in the [`Operator`] layout: per (point, Stokes) two matrix products of G's
+/// n_δ columns with the real and imaginary parts of the phasor table.
+fn on_nodes(pipeline: &Pipeline, g: &DMatrix<f64>) -> Vec<f64> {
     let sampler = &pipeline.sampler;
     let (n_rows, n_freq) = (g.nrows(), pipeline.nodes.len());
     let max_delta = sampler.max_delta();
     let n_delta = 2 * max_delta as usize + 1;
-    let mut weights = vec![Complex64::default(); sampler.n_points() * n_freq * 3 * n_rows];
+    let phasor = |part: fn(Complex64) -> f64| {
+        DMatrix::from_fn(n_delta, n_freq, |d, f| {
+            part(sampler.phasor(d as i32 - max_delta, f))
+        })
+    };
+    let (re, im) = (phasor(|z| z.re), phasor(|z| z.im));
+    let mut weights = vec![0.0; 2 * sampler.n_points() * n_freq * 3 * n_rows];
     for p in 0..sampler.n_points() {
-        for f in 0..n_freq {
-            for s in 0..3 {
-                let t = p * n_freq + f;
-                let out = &mut weights[(t * 3 + s) * n_rows..][..n_rows];
-                for d in -max_delta..=max_delta {
-                    let phasor = sampler.phasor(d, f);
-                    let column = g.column((p * 3 + s) * n_delta + (d + max_delta) as usize);
-                    for (o, &gv) in out.iter_mut().zip(column.iter()) {
-                        *o += phasor * gv;
-                    }
+        for s in 0..3 {
+            let block = g.columns((p * 3 + s) * n_delta, n_delta);
+            let (h_re, h_im) = (&block * &re, &block * &im);
+            for f in 0..n_freq {
+                let start = 2 * ((p * n_freq + f) * 3 + s) * n_rows;
+                let out = &mut weights[start..start + 2 * n_rows];
+                for (r, pair) in out.chunks_exact_mut(2).enumerate() {
+                    pair[0] = h_re[(r, f)];
+                    pair[1] = h_im[(r, f)];
                 }
             }
         }
