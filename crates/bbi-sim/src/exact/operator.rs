@@ -111,7 +111,7 @@ fn on_nodes(pipeline: &Pipeline, g: &DMatrix<f64>) -> Vec<f64> {
     for p in 0..sampler.n_points() {
         for s in 0..3 {
             let block = g.columns((p * 3 + s) * n_delta, n_delta);
-            let (h_re, h_im) = (&block * &re, &block * &im);
+            let (h_re, h_im) = (block * &re, block * &im);
             for f in 0..n_freq {
                 let start = 2 * ((p * n_freq + f) * 3 + s) * n_rows;
                 let out = &mut weights[start..start + 2 * n_rows];
