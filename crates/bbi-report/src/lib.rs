@@ -25,6 +25,8 @@ pub use context::{Code, Fact, Figure, ReportContext, Section, Settings, Table};
 pub use dataset::{Dataset, TableKind};
 pub use error::{ReportError, Result};
 pub use options::{Invocation, ReportOptions, utc_now};
-pub use plot::{Axis, Band, HLine, Plot, Rgb, Series, Stroke, palette, render_svg};
+pub use plot::{
+    Axis, Band, HLine, Panels, Plot, Rgb, Series, Stroke, palette, render_panels_svg, render_svg,
+};
 pub use render::{Formats, Templates, write_report};
 pub use sections::build;

@@ -1,5 +1,7 @@
 //! Figures as data (`Plot`) and their rendering to a standalone SVG string (plotters).
 
+use std::fmt::Write as _;
+
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
 use plotters::prelude::*;
@@ -203,8 +205,9 @@ pub struct Plot {
     pub bands: Vec<Band>,
     /// Reference lines.
     pub hlines: Vec<HLine>,
-    /// Shown y range (lower, upper) on a linear y axis: points outside it are drawn on its
-    /// edge as triangles pointing away (`None`: the range of the data).
+    /// Shown y range (lower, upper; positive on a log axis, where values ≤ 0 count as
+    /// below it): points outside it are drawn on its edge as triangles pointing away
+    /// (`None`: the range of the data).
     pub y_clip: Option<(f64, f64)>,
 }
 
@@ -223,44 +226,169 @@ impl Plot {
     }
 }
 
+/// Small multiples: plots drawn side by side (two per row) on shared axis ranges, under
+/// one title and beside one legend, so that panels compare at a glance.
+#[derive(Debug, Clone)]
+pub struct Panels {
+    /// Title drawn above the panels.
+    pub title: String,
+    /// The panels, in reading order; each one's title labels it. Axis scales, labels and
+    /// the clip range are the first panel's.
+    pub plots: Vec<Plot>,
+}
+
+/// Panels per row of [`Panels`].
+const PANEL_COLUMNS: usize = 2;
+/// Height of the title band above the panels.
+const PANEL_TITLE_PX: u32 = 34;
+
 /// Renders a plot to a standalone SVG document.
 pub fn render_svg(id: &str, plot: &Plot) -> Result<String> {
-    let (xlo, xhi) = data_range(xs(plot), plot.x.log);
-    let (ylo, yhi) = match plot.y_clip {
-        // A little room beyond the edge, so that the edge markers are whole.
-        Some((lo, hi)) if !plot.y.log && hi > lo => (lo - 0.04 * (hi - lo), hi + 0.04 * (hi - lo)),
-        _ => data_range(ys(plot), plot.y.log),
+    let plots = std::slice::from_ref(plot);
+    render(id, HEIGHT, plots, |root| Ok(vec![root.clone()]))
+}
+
+/// Renders small multiples to a standalone SVG document.
+pub fn render_panels_svg(id: &str, panels: &Panels) -> Result<String> {
+    let rows = panels.plots.len().div_ceil(PANEL_COLUMNS).max(1);
+    let columns = panels.plots.len().clamp(1, PANEL_COLUMNS);
+    let height = PANEL_TITLE_PX + HEIGHT * rows as u32 * 9 / 10;
+    render(id, height, &panels.plots, |root| {
+        let body = root
+            .titled(
+                &panels.title,
+                (FONT, 18).into_font().color(&RGBColor(20, 20, 20)),
+            )
+            .map_err(|e| e.to_string())?;
+        Ok(body.split_evenly((rows, columns)))
+    })
+}
+
+/// Draws `plots` into the areas that `layout` cuts from the chart part of the page (the
+/// legend of every plot's entries on the right), all on the same axis ranges.
+fn render<L>(id: &str, height: u32, plots: &[Plot], layout: L) -> Result<String>
+where
+    L: for<'a, 'b> FnOnce(&'b Area<'a>) -> std::result::Result<Vec<Area<'a>>, String>,
+{
+    let err = |e: &dyn std::fmt::Display| ReportError::Plot {
+        figure: id.to_string(),
+        message: e.to_string(),
     };
+    let Some(first) = plots.first() else {
+        return Err(err(&"no plot to draw"));
+    };
+    let x = data_range(plots.iter().flat_map(xs).collect(), first.x.log);
+    let y = match first.y_clip {
+        // A little room beyond the edge, so that the edge markers are whole.
+        Some((lo, hi)) if !first.y.log && hi > lo => (lo - 0.04 * (hi - lo), hi + 0.04 * (hi - lo)),
+        Some((lo, hi)) if lo > 0.0 && hi > lo => {
+            let pad = (hi / lo).powf(0.04);
+            (lo / pad, hi * pad)
+        }
+        _ => data_range(plots.iter().flat_map(ys).collect(), first.y.log),
+    };
+    let entries = legend_entries(plots);
     let mut svg = String::new();
     {
-        let root = SVGBackend::with_string(&mut svg, (WIDTH, HEIGHT)).into_drawing_area();
-        let err = |e: &dyn std::fmt::Display| ReportError::Plot {
-            figure: id.to_string(),
-            message: e.to_string(),
-        };
+        let root = SVGBackend::with_string(&mut svg, (WIDTH, height)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| err(&e))?;
-        let longest = legend_entries(plot)
+        let longest = entries
+            .iter()
             .map(|(label, _)| label.chars().count() as u32)
             .max()
             .unwrap_or(0);
         let legend_width = (longest * LEGEND_CHAR_PX + 50).clamp(120, 300);
         let (chart_area, legend_area) = root.split_horizontally(WIDTH - legend_width);
-        let drawn = match (plot.x.log, plot.y.log) {
-            (false, false) => draw_chart(&chart_area, plot, xlo..xhi, ylo..yhi),
-            (true, false) => draw_chart(&chart_area, plot, (xlo..xhi).log_scale(), ylo..yhi),
-            (false, true) => draw_chart(&chart_area, plot, xlo..xhi, (ylo..yhi).log_scale()),
-            (true, true) => draw_chart(
-                &chart_area,
-                plot,
-                (xlo..xhi).log_scale(),
-                (ylo..yhi).log_scale(),
-            ),
-        };
-        drawn.map_err(|e| err(&e))?;
-        draw_legend(&legend_area, plot).map_err(|e| err(&e))?;
+        let areas = layout(&chart_area).map_err(|e| err(&e))?;
+        for (area, plot) in areas.iter().zip(plots) {
+            draw_scaled(area, plot, first, x, y).map_err(|e| err(&e))?;
+        }
+        draw_legend(&legend_area, &entries).map_err(|e| err(&e))?;
         root.present().map_err(|e| err(&e))?;
     }
-    Ok(svg)
+    Ok(compact(&svg))
+}
+
+/// The SVG with each run of consecutive opaque, unfilled lines and polylines of one
+/// stroke merged into a single path. Plotters writes every grid line and every dash of
+/// a dashed curve as an element of its own; merged, the figures draw the same and take
+/// about a third of the bytes, which keeps the self-contained page small.
+fn compact(svg: &str) -> String {
+    let mut out = String::with_capacity(svg.len() / 2);
+    // The stroke (colour and width) of the path being collected, and its `d`.
+    let mut open: Option<(&str, &str)> = None;
+    let mut d = String::new();
+    let close = |out: &mut String, open: Option<(&str, &str)>, d: &mut String| {
+        if let Some((color, width)) = open {
+            // Writing to a String cannot fail.
+            let _ = writeln!(
+                out,
+                "<path fill=\"none\" stroke=\"{color}\" stroke-width=\"{width}\" d=\"{d}\"/>"
+            );
+        }
+        d.clear();
+    };
+    for line in svg.lines() {
+        if let Some((stroke, segment)) = stroke_segments(line) {
+            if open != Some(stroke) {
+                close(&mut out, open, &mut d);
+                open = Some(stroke);
+            }
+            d.push_str(&segment);
+        } else {
+            close(&mut out, open.take(), &mut d);
+            out.push_str(line);
+            out.push('\n');
+        }
+    }
+    close(&mut out, open, &mut d);
+    out
+}
+
+/// The stroke (colour, width) and path data of a line as plotters writes an opaque,
+/// unfilled `<polyline>` or `<line>`; `None` for any other element.
+fn stroke_segments(line: &str) -> Option<((&str, &str), String)> {
+    let attr = |name: &str| {
+        let start = line.find(&format!(" {name}=\""))? + name.len() + 3;
+        let len = line[start..].find('"')?;
+        Some(&line[start..start + len])
+    };
+    let stroke = (attr("stroke")?, attr("stroke-width")?);
+    if let Some(rest) = line.strip_prefix("<polyline fill=\"none\" opacity=\"1\" stroke=\"") {
+        if !rest.ends_with("\"/>") {
+            return None;
+        }
+        let mut d = String::new();
+        for (i, point) in attr("points")?.split_whitespace().enumerate() {
+            let (x, y) = point.split_once(',')?;
+            let _ = write!(d, "{}{x} {y}", if i == 0 { 'M' } else { 'L' });
+        }
+        return Some((stroke, d));
+    }
+    if line.starts_with("<line opacity=\"1\" stroke=\"") && line.ends_with("\"/>") {
+        let [x1, y1, x2, y2] = ["x1", "y1", "x2", "y2"].map(attr);
+        return Some((stroke, format!("M{} {}L{} {}", x1?, y1?, x2?, y2?)));
+    }
+    None
+}
+
+/// A part of the SVG page.
+type Area<'a> = DrawingArea<SVGBackend<'a>, Shift>;
+
+/// [`draw_chart`] on the scales of `axes` (linear or logarithmic on each axis).
+fn draw_scaled(
+    area: &Area,
+    plot: &Plot,
+    axes: &Plot,
+    (xlo, xhi): (f64, f64),
+    (ylo, yhi): (f64, f64),
+) -> std::result::Result<(), String> {
+    match (axes.x.log, axes.y.log) {
+        (false, false) => draw_chart(area, plot, xlo..xhi, ylo..yhi),
+        (true, false) => draw_chart(area, plot, (xlo..xhi).log_scale(), ylo..yhi),
+        (false, true) => draw_chart(area, plot, xlo..xhi, (ylo..yhi).log_scale()),
+        (true, true) => draw_chart(area, plot, (xlo..xhi).log_scale(), (ylo..yhi).log_scale()),
+    }
 }
 
 fn xs(plot: &Plot) -> Vec<f64> {
@@ -450,15 +578,24 @@ type Beyond = Vec<((f64, f64), bool)>;
 /// The visible points of `s`, those beyond the clip range moved onto its edge (and also
 /// listed in [`Beyond`]).
 fn clipped(s: &Series, plot: &Plot) -> (Vec<(f64, f64)>, Beyond) {
-    let mut pts = visible(&s.points, plot);
+    let clip = plot
+        .y_clip
+        .filter(|(lo, hi)| hi > lo && (!plot.y.log || *lo > 0.0));
+    let Some((lo, hi)) = clip else {
+        return (visible(&s.points, plot), Vec::new());
+    };
+    let mut pts: Vec<(f64, f64)> = s
+        .points
+        .iter()
+        .copied()
+        .filter(|(x, y)| x.is_finite() && !y.is_nan() && (!plot.x.log || *x > 0.0))
+        .collect();
     let mut beyond = Vec::new();
-    if let Some((lo, hi)) = plot.y_clip.filter(|_| !plot.y.log) {
-        for p in &mut pts {
-            if p.1 > hi || p.1 < lo {
-                let up = p.1 > hi;
-                p.1 = if up { hi } else { lo };
-                beyond.push((*p, up));
-            }
+    for p in &mut pts {
+        if p.1 > hi || p.1 < lo {
+            let up = p.1 > hi;
+            p.1 = if up { hi } else { lo };
+            beyond.push((*p, up));
         }
     }
     (pts, beyond)
@@ -518,42 +655,51 @@ where
 }
 
 /// What a legend row shows.
+#[derive(Clone, Copy)]
 enum Swatch {
     Line(Rgb, Stroke, u32),
     Fill(Rgb),
 }
 
-fn legend_entries(plot: &Plot) -> impl Iterator<Item = (&str, Swatch)> {
-    let series = plot.series.iter().filter_map(|s| {
-        let text = s.legend.as_deref().filter(|t| !t.is_empty())?;
-        Some((text, Swatch::Line(s.color, s.stroke, s.marker)))
-    });
-    let bands = plot
-        .bands
-        .iter()
-        .filter(|b| !b.label.is_empty())
-        .map(|b| (b.label.as_str(), Swatch::Fill(b.color)));
-    let hlines = plot
-        .hlines
-        .iter()
-        .filter(|h| !h.label.is_empty())
-        .map(|h| (h.label.as_str(), Swatch::Line(h.color, Stroke::Dashed, 0)));
-    series.chain(bands).chain(hlines)
+/// The legend rows of `plots`: their labelled series, bands and reference lines, each
+/// label once (panels repeat the same curves).
+fn legend_entries(plots: &[Plot]) -> Vec<(&str, Swatch)> {
+    let mut entries: Vec<(&str, Swatch)> = Vec::new();
+    for plot in plots {
+        let series = plot.series.iter().filter_map(|s| {
+            let text = s.legend.as_deref().filter(|t| !t.is_empty())?;
+            Some((text, Swatch::Line(s.color, s.stroke, s.marker)))
+        });
+        let bands = plot
+            .bands
+            .iter()
+            .filter(|b| !b.label.is_empty())
+            .map(|b| (b.label.as_str(), Swatch::Fill(b.color)));
+        let hlines = plot
+            .hlines
+            .iter()
+            .filter(|h| !h.label.is_empty())
+            .map(|h| (h.label.as_str(), Swatch::Line(h.color, Stroke::Dashed, 0)));
+        for (label, swatch) in series.chain(bands).chain(hlines) {
+            if !entries.iter().any(|(l, _)| *l == label) {
+                entries.push((label, swatch));
+            }
+        }
+    }
+    entries
 }
 
-fn draw_legend(
-    area: &DrawingArea<SVGBackend, Shift>,
-    plot: &Plot,
-) -> std::result::Result<(), String> {
+fn draw_legend(area: &Area, entries: &[(&str, Swatch)]) -> std::result::Result<(), String> {
     let e = |e: &dyn std::fmt::Display| e.to_string();
     let top = 44;
     // Rows tighten so that long legends still fit the figure's height.
-    let entries = legend_entries(plot).count().max(1) as i32;
-    let row = ((HEIGHT as i32 - top - 12) / entries).clamp(13, 21);
+    let height = area.dim_in_pixel().1 as i32;
+    let rows = entries.len().max(1) as i32;
+    let row = ((height - top - 12) / rows).clamp(13, 21);
     let text = TextStyle::from((FONT, 13).into_font())
         .color(&RGBColor(40, 40, 40))
         .pos(Pos::new(HPos::Left, VPos::Center));
-    for (i, (label, swatch)) in legend_entries(plot).enumerate() {
+    for (i, &(label, swatch)) in entries.iter().enumerate() {
         let y = top + row * i as i32;
         let (x0, x1) = (6, 34);
         match swatch {
@@ -608,8 +754,49 @@ mod tests {
         assert!(svg.starts_with("<svg"));
         assert!(svg.contains("multipole ℓ"));
         assert!(svg.contains("b = 20%"));
-        // The zero cannot be shown on a log axis: it is dropped, the line has two points.
-        assert!(svg.contains("<polyline"));
+        // The zero cannot be shown on a log axis: it is dropped, the line has two points
+        // (in the path of its colour, merged with its legend swatch).
+        let (r, g, b) = (palette(0).0, palette(0).1, palette(0).2);
+        let path = svg
+            .lines()
+            .find(|l| {
+                l.contains(&format!(
+                    "stroke=\"#{r:02X}{g:02X}{b:02X}\" stroke-width=\"2\""
+                ))
+            })
+            .unwrap();
+        assert_eq!(
+            path.matches('M').count(),
+            2,
+            "the curve and the legend swatch: {path}"
+        );
+        assert_eq!(path.matches('L').count(), 2, "{path}");
+    }
+
+    #[test]
+    fn consecutive_strokes_merge_into_one_path() {
+        let svg = "<svg>\n\
+            <line opacity=\"1\" stroke=\"#F4F4F4\" stroke-width=\"1\" x1=\"94\" y1=\"379\" x2=\"94\" y2=\"36\"/>\n\
+            <polyline fill=\"none\" opacity=\"1\" stroke=\"#F4F4F4\" stroke-width=\"1\" points=\"1,2 3,4 5,6 \"/>\n\
+            <polyline fill=\"none\" opacity=\"1\" stroke=\"#5A5A5A\" stroke-width=\"1\" points=\"7,8 9,10 \"/>\n\
+            <polyline fill=\"none\" opacity=\"0.5\" stroke=\"#5A5A5A\" stroke-width=\"1\" points=\"7,8 9,10 \"/>\n\
+            <text x=\"1\" y=\"2\">\n\
+            0.1\n\
+            </text>\n\
+            <line opacity=\"1\" stroke=\"#5A5A5A\" stroke-width=\"2\" x1=\"0\" y1=\"0\" x2=\"1\" y2=\"1\"/>\n\
+            </svg>";
+        assert_eq!(
+            compact(svg),
+            "<svg>\n\
+             <path fill=\"none\" stroke=\"#F4F4F4\" stroke-width=\"1\" d=\"M94 379L94 36M1 2L3 4L5 6\"/>\n\
+             <path fill=\"none\" stroke=\"#5A5A5A\" stroke-width=\"1\" d=\"M7 8L9 10\"/>\n\
+             <polyline fill=\"none\" opacity=\"0.5\" stroke=\"#5A5A5A\" stroke-width=\"1\" points=\"7,8 9,10 \"/>\n\
+             <text x=\"1\" y=\"2\">\n\
+             0.1\n\
+             </text>\n\
+             <path fill=\"none\" stroke=\"#5A5A5A\" stroke-width=\"2\" d=\"M0 0L1 1\"/>\n\
+             </svg>\n"
+        );
     }
 
     #[test]
@@ -644,6 +831,62 @@ mod tests {
             "2 markers + the legend's"
         );
         assert_eq!(svg.matches("<polygon").count(), 1);
+    }
+
+    #[test]
+    fn log_axes_clip_below_a_floor() {
+        let mut plot = Plot::new("r", Axis::linear("b"), Axis::log("|r|"));
+        plot.series.push(
+            Series::line(
+                "n = 1",
+                palette(0),
+                Stroke::Solid,
+                vec![(0.1, 1e-16), (0.2, 0.0), (0.3, 1e-3), (0.4, 2e-2)],
+            )
+            .with_markers(3),
+        );
+        plot.y_clip = Some((1e-4, 2e-2));
+        let (pts, beyond) = clipped(&plot.series[0], &plot);
+        // The rounding-level value and the zero sit on the floor, pointing down.
+        assert_eq!(pts, [(0.1, 1e-4), (0.2, 1e-4), (0.3, 1e-3), (0.4, 2e-2)]);
+        assert_eq!(beyond, [((0.1, 1e-4), false), ((0.2, 1e-4), false)]);
+        let svg = render_svg("r", &plot).unwrap();
+        assert_eq!(svg.matches("<polygon").count(), 2);
+        assert_eq!(
+            svg.matches("<circle").count(),
+            2 + 1,
+            "2 markers + the legend's"
+        );
+    }
+
+    #[test]
+    fn panels_share_ranges_and_one_legend() {
+        let panel = |title: &str, y: f64| {
+            let mut p = Plot::new(title, Axis::linear("b"), Axis::linear("σ"));
+            p.series.push(Series::line(
+                "n = 1",
+                palette(0),
+                Stroke::Solid,
+                vec![(0.1, y), (0.2, 2.0 * y)],
+            ));
+            p
+        };
+        let panels = Panels {
+            title: "σ(r) vs bandwidth".into(),
+            plots: vec![panel("constant law", 1.0), panel("linear law", 100.0)],
+        };
+        let svg = render_panels_svg("p", &panels).unwrap();
+        assert!(svg.contains("σ(r) vs bandwidth"));
+        assert!(svg.contains("constant law") && svg.contains("linear law"));
+        // One legend row for the curve both panels draw.
+        assert_eq!(svg.matches(">\nn = 1\n<").count(), 1, "{svg}");
+        // Both panels reach the larger panel's top: a tick label of 200 in each.
+        assert_eq!(svg.matches(">\n200\n<").count(), 2);
+        let empty = Panels {
+            title: String::new(),
+            plots: Vec::new(),
+        };
+        assert!(render_panels_svg("e", &empty).is_err());
     }
 
     #[test]
