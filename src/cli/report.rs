@@ -23,6 +23,7 @@ use super::UsageError;
 /// number comes from the tables; nothing is recomputed. Prints the path of the report.
 ///
 /// Example: bbi report results/default --reference-ell 150 --leakage-threshold 1e-4
+/// --r-threshold 1e-2
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// Results folder(s): a sweep's folder, a folder of shard folders, or shard folders.
@@ -51,6 +52,15 @@ pub struct Args {
         allow_hyphen_values = true
     )]
     leakage_threshold: f64,
+    /// |r_spurious| below which a design's spurious B modes count as affordable (the
+    /// designs under it are ranked by σ(r)).
+    #[arg(
+        long,
+        value_name = "R",
+        default_value_t = 1e-3,
+        allow_hyphen_values = true
+    )]
+    r_threshold: f64,
     /// Draw the figures of every Monte-Carlo run [default: beyond 8 runs, an overview
     /// figure and the 8 most biased runs; the table always lists every run].
     #[arg(long)]
@@ -95,6 +105,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
     });
     opts.reference_ell = args.reference_ell;
     opts.leakage_threshold = args.leakage_threshold;
+    opts.r_threshold = args.r_threshold;
     opts.all_mc_figures = args.all_mc_figures;
     opts.validate().map_err(classify)?;
     let templates = match &args.templates {

@@ -55,6 +55,7 @@ fn assert_complete_self_contained(report: &Path) {
         "kernels",
         "subbands",
         "leakage",
+        "r",
         "mc",
         "provenance",
     ] {
@@ -144,6 +145,7 @@ fn bad_input_exits_2_with_one_line() {
         vec!["report", path_str(&missing)],
         vec!["report", path_str(&base)],
         vec!["report", path_str(&base), "--leakage-threshold", "-1"],
+        vec!["report", path_str(&base), "--r-threshold", "0"],
         vec!["report", path_str(&base), "--format", "pdf"],
     ] {
         let out = bbi(&args);
@@ -158,4 +160,10 @@ fn bad_input_exits_2_with_one_line() {
     }
     let out = bbi(&["report", path_str(&base)]);
     assert!(text(&out.stderr).contains("no results found"));
+    let out = bbi(&["report", path_str(&base), "--r-threshold", "NaN"]);
+    assert!(
+        text(&out.stderr).contains("--r-threshold = NaN: must be a positive number"),
+        "{}",
+        text(&out.stderr)
+    );
 }

@@ -10,7 +10,7 @@ use crate::error::Result;
 use crate::format::sig;
 use crate::grid::{Grid, Pin, nearest};
 use crate::options::ReportOptions;
-use crate::plot::{Plot, render_svg};
+use crate::plot::{Panels, Plot, render_panels_svg, render_svg};
 
 /// A rendered figure: file name and SVG text.
 #[derive(Debug, Clone)]
@@ -74,25 +74,37 @@ impl<'a> Builder<'a> {
         Ok(points.filter(col(c::STATUS).cast(DataType::String).eq(lit(c::STATUS_OK))))
     }
 
-    /// Points on which the sweep scheduled the Monte-Carlo (completed or not).
-    pub fn mc_points_run(&self) -> Result<u64> {
+    /// Points on which the sweep scheduled `stage` (completed or not); 0 when the points
+    /// table has no flag column for it (tables written before the stage existed).
+    pub fn points_run(&self, stage: &StageRef) -> Result<u64> {
+        if !self
+            .ds
+            .columns(TableKind::Points)?
+            .iter()
+            .any(|n| n == stage.flag)
+        {
+            return Ok(0);
+        }
         let run = self
             .ds
             .points()?
-            .filter(col(c::MC_RUN))
+            .filter(col(stage.flag))
             .select([col(c::POINT_ID)]);
         Ok(self.collect(TableKind::Points, run)?.height() as u64)
     }
 
-    /// Why a Monte-Carlo section is empty: the stage did not run, or failed everywhere.
-    pub fn no_mc_reason(&self, what: &str) -> Result<String> {
-        Ok(match self.mc_points_run()? {
+    /// Why a section of `stage`'s results is empty: the stage did not run, or failed
+    /// everywhere.
+    pub fn no_stage_reason(&self, stage: &StageRef, what: &str) -> Result<String> {
+        Ok(match self.points_run(stage)? {
             0 => format!(
-                "No Monte-Carlo {what} in this dataset (the sweep did not run the mc stage)."
+                "No {} {what} in this dataset (the sweep did not run the {} stage).",
+                stage.adjective, stage.name
             ),
             n => format!(
-                "No Monte-Carlo {what}: {} (see the summary's failures).",
-                mc_points_failed(n)
+                "No {} {what}: {} (see the summary's failures).",
+                stage.adjective,
+                points_failed(stage, n)
             ),
         })
     }
@@ -188,9 +200,49 @@ impl<'a> Builder<'a> {
         caption: String,
         tables: Vec<Table>,
     ) -> Result<()> {
-        let id = format!("fig{}-{}", section.number, slug);
-        let file = format!("{id}.svg");
+        let id = figure_id(section, slug);
         let svg = render_svg(&id, plot)?;
+        self.register(section, id, svg, plot, caption, tables);
+        Ok(())
+    }
+
+    /// Renders small multiples as one figure; its table has a column per panel and
+    /// series ("panel: series").
+    pub fn add_panels(
+        &mut self,
+        section: &mut Section,
+        slug: &str,
+        panels: &Panels,
+        caption: String,
+    ) -> Result<()> {
+        let id = figure_id(section, slug);
+        // Refuses panels without a plot, so that there is a first one.
+        let svg = render_panels_svg(&id, panels)?;
+        let first = &panels.plots[0];
+        let mut all = Plot::new(panels.title.clone(), first.x.clone(), first.y.clone());
+        for p in &panels.plots {
+            all.series.extend(p.series.iter().map(|s| {
+                let mut s = s.clone();
+                s.label = format!("{}: {}", p.title, s.label);
+                s
+            }));
+        }
+        self.register(section, id, svg, &all, caption, Vec::new());
+        Ok(())
+    }
+
+    /// Registers a rendered SVG and appends its figure (titled and tabulated from
+    /// `plot`) to `section`.
+    fn register(
+        &mut self,
+        section: &mut Section,
+        id: String,
+        svg: String,
+        plot: &Plot,
+        caption: String,
+        tables: Vec<Table>,
+    ) {
+        let file = format!("{id}.svg");
         self.svgs.push(Svg {
             file: file.clone(),
             svg,
@@ -203,8 +255,12 @@ impl<'a> Builder<'a> {
             table: wide_table(plot),
             tables,
         });
-        Ok(())
     }
+}
+
+/// `fig5-leakage`: the section number and the figure's slug.
+fn figure_id(section: &Section, slug: &str) -> String {
+    format!("fig{}-{}", section.number, slug)
 }
 
 /// The distinct multipoles of the ell table (empty without one).
@@ -221,13 +277,41 @@ fn read_ells(ds: &Dataset) -> Result<Vec<f64>> {
     f64_column(&df, c::ELL).map_err(|e| ds.table_error(TableKind::Ell, e))
 }
 
+/// A stage that runs on some points only, as the report names it.
+pub(crate) struct StageRef {
+    /// Stage name in the spec (`mc`).
+    pub name: &'static str,
+    /// The stage's results, as an adjective ("Monte-Carlo spectra").
+    pub adjective: &'static str,
+    /// The stage as the subject of a sentence ("the Monte-Carlo ran").
+    pub subject: &'static str,
+    /// The points column saying whether it was scheduled on a point.
+    pub flag: &'static str,
+}
+
+/// The Monte-Carlo stage.
+pub(crate) const MC: StageRef = StageRef {
+    name: "mc",
+    adjective: "Monte-Carlo",
+    subject: "the Monte-Carlo",
+    flag: c::MC_RUN,
+};
+
+/// The exact stage.
+pub(crate) const EXACT: StageRef = StageRef {
+    name: "exact",
+    adjective: "exact",
+    subject: "the exact stage",
+    flag: c::EXACT_RUN,
+};
+
 /// "the one point the Monte-Carlo ran on failed" or "all N points ... failed" (in some
 /// stage: a failed point reports no result).
-pub(crate) fn mc_points_failed(n: u64) -> String {
+pub(crate) fn points_failed(stage: &StageRef, n: u64) -> String {
     if n == 1 {
-        "the one point the Monte-Carlo ran on failed".to_owned()
+        format!("the one point {} ran on failed", stage.subject)
     } else {
-        format!("all {n} points the Monte-Carlo ran on failed")
+        format!("all {n} points {} ran on failed", stage.subject)
     }
 }
 

@@ -4,8 +4,8 @@
 
 pub use bbi_results::schema::STATUS_OK;
 pub use bbi_results::schema::col::{
-    CL_IN, CL_REC, ELAPSED_S, ELL, ELL_CENTROID_SHIFT, ELL0, ERROR, K_SP, KAPPA1, KERNEL, LEAKAGE,
-    MC_RUN, POINT_ID, RECONSTRUCTION, REL_ERR, REL_ERR_EXPECTED, SPECTRUM, STATUS,
+    CL_IN, CL_REC, ELAPSED_S, ELL, ELL_CENTROID_SHIFT, ELL0, ERROR, EXACT_RUN, K_SP, KAPPA1,
+    KERNEL, LEAKAGE, MC_RUN, POINT_ID, RECONSTRUCTION, REL_ERR, REL_ERR_EXPECTED, SPECTRUM, STATUS,
     SUBBAND_INEFFICIENCY, VALUE, W_OVER_U0,
 };
 pub use bbi_results::schema::meta::{
@@ -22,9 +22,33 @@ pub const FWHM_DEG: &str = "fwhm_deg";
 pub const PHASE_LAW: &str = "phase_law";
 pub const KERNEL_MODEL: &str = "kernel_model";
 
+/// Exact-stage columns of `points.parquet` the report reads (`EXACT_SCALARS` names; a
+/// test checks them).
+pub const R_SPURIOUS: &str = "r_spurious";
+pub const SIGMA_R: &str = "sigma_r";
+pub const NOISE_PENALTY_I_BROADBAND: &str = "noise_penalty_i_broadband";
+pub const EXACT_LEAKAGE: &str = "exact_leakage";
+pub const EXACT_EB_LEAKAGE_RECONSTRUCTION: &str = "exact_eb_leakage_reconstruction";
+/// Parameters of σ(r)'s noise model (registry names).
+pub const NET_BI_20: &str = "net_bi_20_uk_sqrt_s";
+pub const OBSERVING_TIME_S: &str = "observing_time_s";
+
+/// Per spectrum of `mc_spectra.parquet`, the true and expected reconstructed band powers
+/// of `exact_spectra.parquet` (`EXACT_BIN_COLUMNS` names; a test checks them).
+pub const EXACT_BAND_POWERS: [(&str, &str, &str); 3] = [
+    ("TT", "cl_true_tt", "cl_rec_tt"),
+    ("EE", "cl_true_ee", "cl_rec_ee"),
+    ("BB", "cl_true_bb", "cl_rec_bb"),
+];
+
 /// Whether a column of `points.parquet` is a point parameter (swept or fixed).
 pub fn is_parameter(name: &str) -> bool {
     param_index(name).is_some()
+}
+
+/// Registry description of a parameter ("" when unknown).
+pub fn doc(name: &str) -> &'static str {
+    param_index(name).map_or("", |i| PARAMS[i].doc)
 }
 
 /// Unit of a parameter ("" when dimensionless or unknown).
@@ -68,5 +92,26 @@ mod tests {
         assert_eq!(unit(FWHM_DEG), "deg");
         assert_eq!(default_number(FWHM_DEG), Some(15.0));
         assert!(!is_parameter(LEAKAGE));
+        assert_eq!(NET_BI_20, name(P::NetBi20UkSqrtS));
+        assert_eq!(OBSERVING_TIME_S, name(P::ObservingTimeS));
+    }
+
+    #[test]
+    fn exact_names_are_the_schema_names() {
+        use bbi_results::{EXACT_BIN_COLUMNS, EXACT_SCALARS};
+        for name in [
+            R_SPURIOUS,
+            SIGMA_R,
+            NOISE_PENALTY_I_BROADBAND,
+            EXACT_LEAKAGE,
+            EXACT_EB_LEAKAGE_RECONSTRUCTION,
+        ] {
+            assert!(EXACT_SCALARS.iter().any(|q| q.column == name), "{name}");
+        }
+        for (_, truth, rec) in EXACT_BAND_POWERS {
+            for name in [truth, rec] {
+                assert!(EXACT_BIN_COLUMNS.iter().any(|q| q.name == name), "{name}");
+            }
+        }
     }
 }

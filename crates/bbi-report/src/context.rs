@@ -26,7 +26,9 @@ pub struct Settings {
     pub reference_ell_used: Option<f64>,
     /// Leakage threshold for the sub-band requirement.
     pub leakage_threshold: f64,
-    /// One line for the page header: reference ℓ and threshold, formatted.
+    /// |r_spurious| threshold of the designs ranked by σ(r).
+    pub r_threshold: f64,
+    /// One line for the page header: reference ℓ and thresholds, formatted.
     pub summary_line: String,
 }
 

@@ -124,6 +124,9 @@ impl Dataset {
             if self.spec.as_ref().is_none_or(Spec::runs_analytic) {
                 needed.push(TableKind::Ell);
             }
+            if self.spec.as_ref().is_some_and(Spec::runs_exact) {
+                needed.push(TableKind::ExactSpectra);
+            }
             if self.spec.as_ref().is_some_and(Spec::runs_mc) {
                 needed.push(TableKind::McSpectra);
             }

@@ -101,8 +101,14 @@ pub(crate) struct Grid {
 impl Grid {
     /// Reads the distinct values of the points table and the zip groups of the spec.
     pub fn read(ds: &Dataset) -> Result<Self> {
-        let mut params = read_params(ds)?;
-        let zips = read_zips(ds, &mut params)?;
+        Self::of(ds, &ds.points()?)
+    }
+
+    /// The grid of some of the points (e.g. those a stage ran on): what they sweep, with
+    /// their own reference values.
+    pub fn of(ds: &Dataset, points: &LazyFrame) -> Result<Self> {
+        let mut params = read_params(ds, points)?;
+        let zips = read_zips(ds, points, &mut params)?;
         Ok(Self { params, zips })
     }
 
@@ -281,9 +287,8 @@ fn grid_values(ds: &Dataset, df: &DataFrame, name: &str, numeric: bool) -> Resul
     })
 }
 
-/// The distinct values of every parameter column of the points table.
-fn read_params(ds: &Dataset) -> Result<Vec<GridParam>> {
-    let points = ds.points()?;
+/// The distinct values of every parameter column of `points`.
+fn read_params(ds: &Dataset, points: &LazyFrame) -> Result<Vec<GridParam>> {
     let schema = points
         .clone()
         .collect_schema()
@@ -321,9 +326,9 @@ fn spec_zip_names(spec: &Spec) -> Vec<Vec<String>> {
         .collect()
 }
 
-/// The zip groups among the swept parameters, with their tuples read from the points
-/// table; sets each member's reference to its group's reference tuple.
-fn read_zips(ds: &Dataset, grid: &mut [GridParam]) -> Result<Vec<Zip>> {
+/// The zip groups among the swept parameters, with their tuples read from `points`; sets
+/// each member's reference to its group's reference tuple.
+fn read_zips(ds: &Dataset, points: &LazyFrame, grid: &mut [GridParam]) -> Result<Vec<Zip>> {
     let Some(spec) = &ds.spec else {
         return Ok(Vec::new());
     };
@@ -338,7 +343,7 @@ fn read_zips(ds: &Dataset, grid: &mut [GridParam]) -> Result<Vec<Zip>> {
         if names.len() < 2 {
             continue;
         }
-        let tuples = zip_tuples(ds, grid, &names)?;
+        let tuples = zip_tuples(ds, points, grid, &names)?;
         if tuples.is_empty() {
             continue;
         }
@@ -357,12 +362,18 @@ fn read_zips(ds: &Dataset, grid: &mut [GridParam]) -> Result<Vec<Zip>> {
     Ok(zips)
 }
 
-/// The distinct tuples of the parameters `names` in the points table, sorted.
-fn zip_tuples(ds: &Dataset, grid: &[GridParam], names: &[String]) -> Result<Vec<Vec<GridValue>>> {
+/// The distinct tuples of the parameters `names` in `points`, sorted.
+fn zip_tuples(
+    ds: &Dataset,
+    points: &LazyFrame,
+    grid: &[GridParam],
+    names: &[String],
+) -> Result<Vec<Vec<GridValue>>> {
     let keys: Vec<Expr> = names.iter().map(|n| col(n.as_str())).collect();
     let df = ds.collect(
         TableKind::Points,
-        ds.points()?
+        points
+            .clone()
             .group_by(keys)
             .agg([len()])
             .sort(names.to_vec(), SortMultipleOptions::default()),

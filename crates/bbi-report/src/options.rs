@@ -11,6 +11,8 @@ pub struct ReportOptions {
     pub reference_ell: f64,
     /// Leakage below which a number of sub-bands counts as sufficient.
     pub leakage_threshold: f64,
+    /// |r_spurious| below which a design's spurious B modes count as affordable.
+    pub r_threshold: f64,
     /// Draw the two figures of every Monte-Carlo run, however many; by default a large
     /// Monte-Carlo grid gets an overview figure and the most biased runs only.
     pub all_mc_figures: bool,
@@ -30,11 +32,12 @@ pub struct Invocation {
 }
 
 impl ReportOptions {
-    /// Defaults: ℓ = 100 (the paper's Fig. 4 right) and leakage 1e-3.
+    /// Defaults: ℓ = 100 (the paper's Fig. 4 right), leakage 1e-3 and r 1e-3.
     pub fn new(invocation: Invocation) -> Self {
         Self {
             reference_ell: 100.0,
             leakage_threshold: 1e-3,
+            r_threshold: 1e-3,
             all_mc_figures: false,
             invocation,
         }
@@ -54,6 +57,13 @@ impl ReportOptions {
                 option: "--leakage-threshold",
                 value: self.leakage_threshold.to_string(),
                 reason: "must be a positive number (a leakage ratio, e.g. 1e-3)",
+            });
+        }
+        if !(self.r_threshold.is_finite() && self.r_threshold > 0.0) {
+            return Err(ReportError::InvalidOption {
+                option: "--r-threshold",
+                value: self.r_threshold.to_string(),
+                reason: "must be a positive number (a tensor-to-scalar ratio, e.g. 1e-3)",
             });
         }
         Ok(())
@@ -88,5 +98,16 @@ mod tests {
                 .to_string()
                 .contains("--leakage-threshold")
         );
+        o.leakage_threshold = 1e-3;
+        for bad in [0.0, -1e-3, f64::NAN, f64::INFINITY] {
+            o.r_threshold = bad;
+            let err = o.validate().unwrap_err();
+            assert!(err.is_bad_input());
+            assert!(
+                err.to_string()
+                    .starts_with(&format!("--r-threshold = {bad}: ")),
+                "{err}"
+            );
+        }
     }
 }

@@ -131,7 +131,7 @@ pub(super) fn several_shapes(b: &Builder) -> bool {
 }
 
 /// Colour of a value of a numeric parameter: its rank among the swept values.
-fn value_color(b: &Builder, param: &str, value: f64) -> Rgb {
+pub(super) fn value_color(b: &Builder, param: &str, value: f64) -> Rgb {
     let rank = b.grid.param(param).map_or(0, |p| {
         p.values
             .iter()

@@ -3,7 +3,7 @@
 
 use polars::prelude::*;
 
-use crate::builder::Builder;
+use crate::builder::{Builder, MC};
 use crate::columns as c;
 use crate::context::{Section, Table};
 use crate::dataset::{TableKind, num};
@@ -23,11 +23,17 @@ pub(super) struct LeakRow {
 
 impl LeakRow {
     pub fn group(&self) -> String {
-        if self.reconstruction.is_empty() {
-            format!("{} law", self.phase_law)
-        } else {
-            format!("{} law, {} matrix", self.phase_law, self.reconstruction)
-        }
+        law_label(&self.phase_law, &self.reconstruction)
+    }
+}
+
+/// "linear law", or "linear law, extended matrix" when the design matrix names curves
+/// too (`reconstruction` empty otherwise).
+pub(super) fn law_label(phase_law: &str, reconstruction: &str) -> String {
+    if reconstruction.is_empty() {
+        format!("{phase_law} law")
+    } else {
+        format!("{phase_law} law, {reconstruction} matrix")
     }
 }
 
@@ -37,7 +43,7 @@ const FREE: [&str; 3] = [c::PHASE_LAW, c::RECONSTRUCTION, c::N_SUBBANDS];
 pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
     let rows = leak_rows(b)?;
     if rows.is_empty() {
-        s.absent = Some(b.no_mc_reason("leakage")?);
+        s.absent = Some(b.no_stage_reason(&MC, "leakage")?);
         return Ok(());
     }
     let threshold = b.opts.leakage_threshold;

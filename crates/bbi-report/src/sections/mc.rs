@@ -1,9 +1,11 @@
 //! Monte-Carlo validation: reconstructed against input spectra and relative errors with
 //! the sample-variance bands (paper Figs. 5–7), for every MC point.
 
+use std::collections::HashMap;
+
 use polars::prelude::*;
 
-use crate::builder::Builder;
+use crate::builder::{Builder, MC};
 use crate::columns as c;
 use crate::context::{Fact, Section, Table};
 use crate::dataset::{TableKind, num};
@@ -75,10 +77,10 @@ fn overview_plot(runs: &[Run]) -> Plot {
 
 pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
     let Some(rows) = rows(b)? else {
-        s.absent = Some(b.no_mc_reason("spectra")?);
+        s.absent = Some(b.no_stage_reason(&MC, "spectra")?);
         return Ok(());
     };
-    let runs = runs(&rows);
+    let runs = runs(&rows, &exact_expectation(b, &rows)?);
     if runs.is_empty() {
         s.absent = Some("No completed point has Monte-Carlo spectra.".into());
         return Ok(());
@@ -109,11 +111,19 @@ pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
             format!(" {}.", run.config)
         };
         let slug = format!("p{}-{}", run.point, run.reconstruction);
+        let (spectra_note, error_note) = if run.has_exact() {
+            (EXACT_SPECTRA_NOTE, EXACT_ERROR_NOTE)
+        } else {
+            ("", "")
+        };
         b.add_figure(
             s,
             &format!("{slug}-spectra"),
             &spectra_plot(run),
-            format!("Lines: input spectra; dots: Monte-Carlo reconstruction.{config_note}"),
+            format!(
+                "Lines: input spectra; dots: Monte-Carlo reconstruction.{spectra_note}\
+                 {config_note}"
+            ),
         )?;
         let (errors, clip_note) = error_plot(run);
         b.add_figure(
@@ -121,8 +131,8 @@ pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
             &format!("{slug}-relerr"),
             &errors,
             format!(
-                "Green and yellow bands: expected 1σ and 2σ sample-variance scatter.{clip_note}\
-                 {config_note}"
+                "Green and yellow bands: expected 1σ and 2σ sample-variance scatter.\
+                 {error_note}{clip_note}{config_note}"
             ),
         )?;
     }
@@ -136,8 +146,9 @@ pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
          interferometer, reconstructs the visibilities and re-estimates the power spectra. A \
          faithful instrument and reconstruction give relative errors that scatter inside the \
          green band (1σ, set by the finite number of simulated skies) and leave the yellow band \
-         (2σ) rarely. {}",
-        bias_text(&flagged, b.opts.leakage_threshold)
+         (2σ) rarely. {}{}",
+        bias_text(&flagged, b.opts.leakage_threshold),
+        exact_text(&runs)
     );
     s.tables.push(summary_table(&runs));
     Ok(())
@@ -214,6 +225,87 @@ fn rows(b: &Builder) -> Result<Option<Rows>> {
     }))
 }
 
+/// Relative tolerance of matching an ℓ bin of `mc_spectra.parquet` with one of
+/// `exact_spectra.parquet` (both are 2π|u| of the bin's first class).
+const ELL_MATCH: f64 = 1e-9;
+
+/// Per row of `rows`, the exact stage's expectation of the reconstructed band power in
+/// the Monte-Carlo's normalization: cl_in × cl_rec / cl_true of the exact bin at the same
+/// point and ℓ (the two stages weight the band powers by different kernels, so only the
+/// ratio carries over). NaN where the point has no exact result.
+fn exact_expectation(b: &Builder, rows: &Rows) -> Result<Vec<f64>> {
+    let nan = vec![f64::NAN; rows.ell.len()];
+    let (Some(exact), Some(mc)) = (
+        b.ds.scan(TableKind::ExactSpectra)?,
+        b.ds.scan(TableKind::McSpectra)?,
+    ) else {
+        return Ok(nan);
+    };
+    let ids = mc.group_by([col(c::POINT_ID)]).agg([len()]);
+    let mut select = vec![col(c::POINT_ID), num(c::ELL)];
+    for (_, truth, rec) in c::EXACT_BAND_POWERS {
+        select.extend([num(truth), num(rec)]);
+    }
+    let t = TableKind::ExactSpectra;
+    let df = b.collect(
+        t,
+        exact
+            .inner_join(ids, col(c::POINT_ID), col(c::POINT_ID))
+            .select(select),
+    )?;
+    let point = b.strs(t, &df, c::POINT_ID)?;
+    let ell = b.f64s(t, &df, c::ELL)?;
+    let mut ratios = Vec::new();
+    for (_, truth, rec) in c::EXACT_BAND_POWERS {
+        let (truth, rec) = (b.f64s(t, &df, truth)?, b.f64s(t, &df, rec)?);
+        ratios.push(
+            rec.iter()
+                .zip(&truth)
+                .map(|(r, t)| r / t)
+                .collect::<Vec<_>>(),
+        );
+    }
+    let bins: HashMap<&str, Vec<usize>> = group_indices(point.iter().map(String::as_str))
+        .into_iter()
+        .collect();
+    Ok((0..rows.ell.len())
+        .map(|i| {
+            let Some(k) = c::EXACT_BAND_POWERS
+                .iter()
+                .position(|(name, _, _)| *name == rows.spectrum[i])
+            else {
+                return f64::NAN;
+            };
+            let tol = ELL_MATCH * rows.ell[i].abs().max(1.0);
+            bins.get(rows.point[i].as_str())
+                .and_then(|at| at.iter().find(|&&j| (ell[j] - rows.ell[i]).abs() <= tol))
+                .map_or(f64::NAN, |&j| rows.cl_in[i] * ratios[k][j])
+        })
+        .collect())
+}
+
+/// Caption notes of a run with exact results.
+const EXACT_SPECTRA_NOTE: &str = " Dashed: the exact stage's expectation of the reconstruction \
+     (no sample variance), in the Monte-Carlo's normalization (input × exact reconstructed / \
+     exact true band power): dots that follow it away from the input are a bias of the \
+     reconstruction, not chance.";
+const EXACT_ERROR_NOTE: &str = " Dashed: the exact expectation (cl_rec/cl_true − 1 of the \
+     exact stage), the bias about which the dots scatter.";
+
+/// The reading's sentence on the runs whose point also ran the exact stage.
+fn exact_text(runs: &[Run]) -> String {
+    match runs.iter().filter(|r| r.has_exact()).count() {
+        0 => String::new(),
+        n => format!(
+            " {n} of the {} runs are of points that also ran the exact stage: their figures \
+             draw its noise-free expectation dashed, so that a bias (dots following the dashed \
+             line away from the input) stands apart from sample variance (dots scattering \
+             about it).",
+            runs.len()
+        ),
+    }
+}
+
 /// One Monte-Carlo run: a point reconstructed with one design matrix.
 struct Run {
     point: String,
@@ -225,6 +317,15 @@ struct Run {
     spectra: Vec<Spectrum>,
 }
 
+impl Run {
+    /// Whether the exact stage ran on the run's point (an expectation to draw).
+    fn has_exact(&self) -> bool {
+        self.spectra
+            .iter()
+            .any(|sp| sp.exact.iter().any(|e| e.is_finite()))
+    }
+}
+
 /// One spectrum of a run, per ℓ bin.
 struct Spectrum {
     name: String,
@@ -233,10 +334,12 @@ struct Spectrum {
     cl_rec: Vec<f64>,
     rel: Vec<f64>,
     expected: Vec<f64>,
+    /// The exact expectation of `cl_rec` (NaN without exact results).
+    exact: Vec<f64>,
 }
 
 impl Spectrum {
-    fn of(rows: &Rows, name: String, idx: &[usize]) -> Self {
+    fn of(rows: &Rows, exact: &[f64], name: String, idx: &[usize]) -> Self {
         let pick = |v: &[f64]| idx.iter().map(|&i| v[i]).collect();
         Self {
             name,
@@ -245,6 +348,46 @@ impl Spectrum {
             cl_rec: pick(&rows.cl_rec),
             rel: pick(&rows.rel),
             expected: pick(&rows.expected),
+            exact: pick(exact),
+        }
+    }
+
+    /// `(ℓ, exact expectation)` where there is one.
+    fn exact_points(&self) -> Vec<(f64, f64)> {
+        self.points(&self.exact)
+            .into_iter()
+            .filter(|p| p.1.is_finite())
+            .collect()
+    }
+
+    /// `(ℓ, exact relative bias)`, cl_rec/cl_true − 1 of the exact stage.
+    fn exact_bias(&self) -> Vec<(f64, f64)> {
+        let bias: Vec<f64> = self
+            .exact
+            .iter()
+            .zip(&self.cl_in)
+            .map(|(e, i)| e / i - 1.0)
+            .collect();
+        self.points(&bias)
+            .into_iter()
+            .filter(|p| p.1.is_finite())
+            .collect()
+    }
+
+    /// Largest |exact relative bias| in units of the expected σ (NaN without one).
+    fn exact_ratio(&self) -> f64 {
+        let ratios: Vec<f64> = self
+            .exact_bias()
+            .iter()
+            .filter_map(|&(l, bias)| {
+                let k = self.ell.iter().position(|x| *x == l)?;
+                Some(bias.abs() / self.expected[k])
+            })
+            .collect();
+        if ratios.is_empty() {
+            f64::NAN
+        } else {
+            max_ratio(&ratios)
         }
     }
 
@@ -263,8 +406,8 @@ impl Spectrum {
     }
 }
 
-/// The runs of `rows`, in row order.
-fn runs(rows: &Rows) -> Vec<Run> {
+/// The runs of `rows`, in row order, with the exact expectation of each row.
+fn runs(rows: &Rows, exact: &[f64]) -> Vec<Run> {
     let keys =
         (0..rows.point.len()).map(|i| (rows.point[i].clone(), rows.reconstruction[i].clone()));
     group_indices(keys)
@@ -276,7 +419,7 @@ fn runs(rows: &Rows) -> Vec<Run> {
                     .into_iter()
                     .map(|(name, local)| {
                         let at: Vec<usize> = local.into_iter().map(|j| idx[j]).collect();
-                        Spectrum::of(rows, name, &at)
+                        Spectrum::of(rows, exact, name, &at)
                     })
                     .collect();
             spectra.sort_by_key(|sp| spectrum_rank(&sp.name));
@@ -333,6 +476,15 @@ fn spectra_plot(run: &Run) -> Plot {
             )
             .with_markers(4),
         );
+        let exact = sp.exact_points();
+        if !exact.is_empty() {
+            plot.series.push(Series::line(
+                format!("{} exact expectation", sp.name),
+                color,
+                Stroke::Dashed,
+                exact,
+            ));
+        }
     }
     plot
 }
@@ -358,6 +510,15 @@ fn error_plot(run: &Run) -> (Plot, String) {
             )
             .with_markers(4),
         );
+        let exact = sp.exact_bias();
+        if !exact.is_empty() {
+            plot.series.push(Series::line(
+                format!("{} exact", sp.name),
+                palette(k),
+                Stroke::Dashed,
+                exact,
+            ));
+        }
     }
     // σ per ℓ: the expected scatter of the first spectrum (1/√N_maps, the same for all).
     let sigma: Vec<(f64, f64)> = run
@@ -389,6 +550,7 @@ fn summary_table(runs: &[Run]) -> Table {
             "spectrum",
             "max |rel. error|/σ",
             "ℓ bins within 2σ",
+            "max |exact bias|/σ",
         ],
     );
     for run in runs {
@@ -402,6 +564,7 @@ fn summary_table(runs: &[Run]) -> Table {
                 sp.name.clone(),
                 sig(max_ratio(&ratios), 3),
                 format!("{within}/{}", ratios.len()),
+                sig(sp.exact_ratio(), 3),
             ]);
         }
     }
@@ -566,6 +729,7 @@ mod tests {
                 cl_rec: vec![1.0 + 0.1 * bias, 1.0],
                 rel: vec![0.1 * bias, 0.0],
                 expected: vec![0.1, 0.1],
+                exact: vec![f64::NAN; 2],
             }],
         }
     }

@@ -8,6 +8,7 @@ mod leakage;
 mod mc;
 mod optimum;
 mod provenance;
+mod rcost;
 mod smearing;
 mod subbands;
 mod summary;
@@ -57,6 +58,11 @@ pub(crate) static SECTIONS: &[Entry] = &[
         build: leakage::build,
     },
     Entry {
+        id: "r",
+        title: "What bandwidth costs in r",
+        build: rcost::build,
+    },
+    Entry {
         id: "mc",
         title: "Monte-Carlo validation",
         build: mc::build,
@@ -102,10 +108,12 @@ fn settings(opts: &ReportOptions, ref_ell: Option<f64>) -> Settings {
         reference_ell: opts.reference_ell,
         reference_ell_used: ref_ell,
         leakage_threshold: opts.leakage_threshold,
+        r_threshold: opts.r_threshold,
         summary_line: format!(
-            "reference ℓ = {} · leakage threshold {}",
+            "reference ℓ = {} · leakage threshold {} · r threshold {}",
             sig(ref_ell.unwrap_or(opts.reference_ell), 4),
-            sig(opts.leakage_threshold, 3)
+            sig(opts.leakage_threshold, 3),
+            sig(opts.r_threshold, 3)
         ),
     }
 }

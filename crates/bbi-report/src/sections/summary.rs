@@ -5,7 +5,7 @@ use polars::prelude::*;
 use super::ell::at_ell;
 use super::leakage::{self, LeakRow};
 use super::optimum::{self, Optimum};
-use crate::builder::{Builder, mc_points_failed};
+use crate::builder::{Builder, MC, points_failed};
 use crate::columns as c;
 use crate::context::{Fact, Section, Table};
 use crate::dataset::TableKind;
@@ -36,7 +36,7 @@ pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
     }
     let leaks = leakage::leak_rows(b)?;
     let threshold = b.opts.leakage_threshold;
-    reading.extend(requirement_text(&leaks, threshold, b.mc_points_run()?));
+    reading.extend(requirement_text(&leaks, threshold, b.points_run(&MC)?));
     if !leaks.is_empty() {
         s.tables.push(leakage::requirement_table(&leaks, threshold));
     }
@@ -349,7 +349,7 @@ fn requirement_text(leaks: &[LeakRow], threshold: f64, mc_run: u64) -> Vec<Strin
         let why = if mc_run == 0 {
             "No Monte-Carlo was run".to_owned()
         } else {
-            let failed = mc_points_failed(mc_run);
+            let failed = points_failed(&MC, mc_run);
             let mut first = failed.chars();
             first
                 .next()

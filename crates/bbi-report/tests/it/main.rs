@@ -2,5 +2,6 @@
 //! link time.
 
 mod chromium;
+mod exact;
 mod report;
 mod support;

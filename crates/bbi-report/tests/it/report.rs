@@ -84,13 +84,14 @@ fn fixture_html_is_complete_and_self_contained() {
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
     assert!(check_well_formed(&html) > 1000);
 
-    // The seven sections, in order, each with its heading.
+    // The eight sections, in order, each with its heading.
     let ids = [
         "summary",
         "smearing",
         "kernels",
         "subbands",
         "leakage",
+        "r",
         "mc",
         "provenance",
     ];
@@ -104,8 +105,9 @@ fn fixture_html_is_complete_and_self_contained() {
     // Every figure inlined as SVG, each with its collapsible table.
     let figures = ctx.sections.iter().map(|s| s.figures.len()).sum::<usize>();
     assert_eq!(svgs.len(), figures);
-    // 4 smearing + 2 kernels + 1 sub-band + 1 leakage + 2 × 5 MC runs (6 MC points, one failed).
-    assert_eq!(figures, 4 + 2 + 1 + 1 + 10);
+    // 4 smearing + 2 kernels + 1 sub-band + 1 leakage + 4 r + 2 × 5 MC runs (6 MC points,
+    // one failed).
+    assert_eq!(figures, 4 + 2 + 1 + 1 + 4 + 10);
     assert_eq!(html.matches("<svg").count(), figures);
     assert_eq!(html.matches("<figure").count(), figures);
     assert!(html.matches("<details").count() >= figures);
@@ -135,7 +137,7 @@ fn fixture_html_is_complete_and_self_contained() {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("context.json")).unwrap()).unwrap();
     assert_eq!(json["sweep_name"], "fixture");
-    assert_eq!(json["sections"].as_array().unwrap().len(), 7);
+    assert_eq!(json["sections"].as_array().unwrap().len(), 8);
 }
 
 #[test]
@@ -264,6 +266,7 @@ fn absent_data_is_stated_in_one_line() {
         Tables {
             kernels: false,
             mc: false,
+            exact: false,
         },
     );
     let (ctx, _) = report_of(&dir);
@@ -284,6 +287,10 @@ fn absent_data_is_stated_in_one_line() {
     );
     // The leakage scalars are still in points.parquet, so the leakage section stays.
     assert!(section(&ctx, "leakage").absent.is_none());
+    assert_eq!(
+        section(&ctx, "r").absent.as_deref(),
+        Some("No exact results in this dataset (the sweep did not run the exact stage).")
+    );
     let md = Templates::embedded().unwrap().markdown(&ctx).unwrap();
     let mc = section(&ctx, "mc");
     let heading = format!("## {}. {}\n\n", mc.number, mc.title);
@@ -402,7 +409,7 @@ fn templates_folder_overrides_the_embedded_templates() {
         .unwrap()
         .markdown(&ctx)
         .unwrap();
-    assert_eq!(md, "Custom: fixture has 7 sections\n");
+    assert_eq!(md, "Custom: fixture has 8 sections\n");
     // The files it does not override come from the embedded set.
     let html = Templates::from_dir(&custom).unwrap().html(&ctx, &[]);
     assert!(html.is_err(), "the embedded page needs every figure's SVG");
@@ -570,10 +577,12 @@ fn part_of_a_sweep_is_refused_as_merge_would() {
     assert!(err.contains("unfinished or interrupted run"), "{err}");
     assert!(err.contains("--resume"), "{err}");
 
-    let no_mc = write_fixture(&tmp("mc-deleted"), 1, ALL);
-    std::fs::remove_file(no_mc.join("mc_spectra.parquet")).unwrap();
-    let err = open_error(&[no_mc]);
-    assert!(err.contains("mc_spectra.parquet is missing"), "{err}");
+    for table in ["mc_spectra.parquet", "exact_spectra.parquet"] {
+        let dir = write_fixture(&tmp(&format!("deleted-{table}")), 1, ALL);
+        std::fs::remove_file(dir.join(table)).unwrap();
+        let err = open_error(&[dir]);
+        assert!(err.contains(&format!("{table} is missing")), "{err}");
+    }
 }
 
 #[test]

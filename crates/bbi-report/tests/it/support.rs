@@ -4,8 +4,8 @@
 //!
 //! The analytic columns follow the closed forms of docs/physics.md (Gaussian κ1, top-hat
 //! κ1 with erf, K_sp = κ1^{3/2}, K_sp^SB) so that the figures look like the paper's; the
-//! Monte-Carlo columns are synthetic but deterministic. The report must reproduce these
-//! numbers, never recompute them.
+//! Monte-Carlo and exact columns are synthetic but deterministic. The report must
+//! reproduce these numbers, never recompute them.
 
 use std::f64::consts::PI;
 use std::fs::File;
@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 
 use bbi_report::{Invocation, ReportOptions};
 use bbi_results::schema::{ColumnType, McScalar, Table, col};
-use bbi_results::{P, PARAMS, ParamSet, Spec, Value};
+use bbi_results::{EXACT_BIN_COLUMNS, EXACT_SCALARS, P, PARAMS, ParamSet, Spec, Value};
 use polars::prelude::*;
 
 pub const BANDWIDTHS: [f64; 4] = [0.1, 0.2, 0.3, 0.4];
@@ -88,6 +88,91 @@ impl Pt {
             0.08 / (self.n_subbands * self.n_subbands * self.n_subbands) as f64
         }
     }
+
+    /// The exact stage runs on the 15° beam (both band shapes).
+    pub fn has_exact(&self) -> bool {
+        self.fwhm == 15.0
+    }
+
+    fn linear(&self) -> bool {
+        self.law == "linear"
+    }
+
+    /// Spurious r: rounding-level noise of both signs for achromatic shifters; for delay
+    /// lines 2b² with one sub-band and −2b²/n⁴ with n, 1.5 times more for top-hat bands.
+    pub fn r_spurious(&self) -> f64 {
+        if !self.linear() {
+            return 1e-16 * ((self.id / 4 % 4) as f64 - 1.5);
+        }
+        let shape = if self.bandpass == "tophat" { 1.5 } else { 1.0 };
+        let r = 2.0 * self.bandwidth * self.bandwidth * shape;
+        if self.n_subbands == 1 {
+            r
+        } else {
+            -r / (self.n_subbands as f64).powi(4)
+        }
+    }
+
+    /// σ(r) = 0.04/b, 10% higher for top-hat bands (the band only, as in ΔC_ℓ^BI).
+    pub fn sigma_r(&self) -> f64 {
+        let shape = if self.bandpass == "tophat" { 1.1 } else { 1.0 };
+        0.04 / self.bandwidth * shape
+    }
+
+    /// 1 for achromatic shifters, 1 + 0.1 n (n − 1)(1 + b) for delay lines.
+    pub fn noise_penalty(&self) -> f64 {
+        let n = self.n_subbands as f64;
+        if self.linear() {
+            1.0 + 0.1 * n * (n - 1.0) * (1.0 + self.bandwidth)
+        } else {
+            1.0
+        }
+    }
+
+    /// Relative bias of the exact EE and BB band powers: 24/n³ for delay lines.
+    pub fn exact_pol_bias(&self) -> f64 {
+        if self.linear() {
+            24.0 / (self.n_subbands as f64).powi(3)
+        } else {
+            0.0
+        }
+    }
+
+    /// The exact scalar of column `name` (`EXACT_SCALARS`).
+    fn exact_scalar(&self, name: &str) -> f64 {
+        let (b, n) = (self.bandwidth, self.n_subbands as f64);
+        let eb = if self.linear() {
+            0.1 * b * b / n
+        } else {
+            4e-31
+        };
+        let unknowns = if self.linear() {
+            (2.0 * n + 6.0) * 24.0
+        } else {
+            192.0
+        };
+        match name {
+            "exact_leakage" if self.linear() => 0.5 * b / n.powi(3),
+            "exact_leakage" => 1e-15,
+            "exact_eb_leakage" => eb + 0.01,
+            "exact_eb_leakage_reconstruction" => eb,
+            "exact_condition_number" => 10f64.powf(n),
+            "exact_n_unknowns" => unknowns,
+            "exact_n_samples" => 4.0 * unknowns,
+            "noise_penalty_i" => self.noise_penalty() * n,
+            "noise_penalty_pol" => 1.0,
+            "noise_penalty_i_broadband" | "noise_penalty_pol_broadband" => self.noise_penalty(),
+            "exact_bias_tt" => 0.002,
+            "exact_bias_ee" | "exact_bias_bb" => self.exact_pol_bias(),
+            "exact_vis_rel_err_i" => 1e-3,
+            "exact_vis_rel_err_pol" => self.exact_pol_bias().sqrt(),
+            "exact_pol_power_bias" => 1.0 + self.exact_pol_bias(),
+            "r_spurious" => self.r_spurious(),
+            "sigma_r" => self.sigma_r(),
+            "sigma_r_reconstructed" => self.sigma_r() * self.noise_penalty(),
+            other => panic!("the fixture does not write exact scalar {other}"),
+        }
+    }
 }
 
 pub fn grid() -> Vec<Pt> {
@@ -120,6 +205,9 @@ pub fn grid() -> Vec<Pt> {
 
 /// Spec hash of the fixture's tables.
 pub const SPEC_HASH: &str = "f1x7u5e";
+
+/// Multipoles of the Monte-Carlo and exact ℓ bins.
+pub const BIN_ELLS: [f64; 5] = [40.0, 80.0, 120.0, 160.0, 200.0];
 
 /// The fixture's normalized spec: every swept parameter its own dimension, or, `zipped`,
 /// fwhm_deg and kernel_model swept together as one `[[zip]]` dimension.
@@ -156,20 +244,30 @@ fn spec_of(zipped: bool, tables: Tables) -> Spec {
         .filter(|(def, _)| !swept.iter().any(|s| *s == def.name))
         .map(|(def, v)| (def.name.to_owned(), v.clone()))
         .collect();
+    let mut stages = vec!["analytic".to_owned()];
+    if tables.exact {
+        stages.push("exact".to_owned());
+    }
+    if tables.mc {
+        stages.push("mc".to_owned());
+    }
     Spec {
         name: "fixture".to_owned(),
         description: String::new(),
         seed: 42,
-        stages: if tables.mc {
-            vec!["analytic".to_owned(), "mc".to_owned()]
-        } else {
-            vec!["analytic".to_owned()]
-        },
+        stages,
         ell: ELLS.to_vec(),
         row_group_points: 256,
         kernels: None,
         mc_where: Vec::new(),
-        exact_where: Vec::new(),
+        exact_where: if tables.exact {
+            vec![BTreeMap::from([(
+                P::FwhmDeg.name().to_owned(),
+                vec![Value::Float(15.0)],
+            )])]
+        } else {
+            Vec::new()
+        },
         fixed,
         dims,
         locations: std::collections::HashMap::new(),
@@ -259,8 +357,29 @@ fn param_column(name: &str, values: &[Value]) -> Column {
     }
 }
 
+/// An exact scalar column: the point's value where the exact stage completed, else null.
+fn exact_column(pts: &[Pt], exact: bool, name: &str, count: bool) -> Column {
+    let values: Vec<Option<f64>> = pts
+        .iter()
+        .map(|p| (exact && p.has_exact() && p.ok()).then(|| p.exact_scalar(name)))
+        .collect();
+    let name = PlSmallStr::from(name);
+    if count {
+        Column::new(
+            name,
+            values
+                .iter()
+                .map(|v| v.map(|x| x as i64))
+                .collect::<Vec<_>>(),
+        )
+    } else {
+        Column::new(name, values)
+    }
+}
+
 /// The points table: every column of the contract, in its order.
-fn points_df(pts: &[Pt], mc: bool) -> DataFrame {
+fn points_df(pts: &[Pt], tables: Tables) -> DataFrame {
+    let mc = tables.mc;
     let mut columns: Vec<Column> = Vec::new();
     for c in Table::Points.columns() {
         let name = PlSmallStr::from(c.name);
@@ -286,6 +405,8 @@ fn points_df(pts: &[Pt], mc: bool) -> DataFrame {
             } else {
                 Column::new(name, values)
             }
+        } else if let Some(q) = EXACT_SCALARS.iter().find(|q| q.column == c.name) {
+            exact_column(pts, tables.exact, q.column, q.count)
         } else {
             match c.name {
                 col::POINT_ID => Column::new(name, pts.iter().map(|p| p.id).collect::<Vec<_>>()),
@@ -293,6 +414,12 @@ fn points_df(pts: &[Pt], mc: bool) -> DataFrame {
                 col::MC_RUN => Column::new(
                     name,
                     pts.iter().map(|p| mc && p.has_mc()).collect::<Vec<_>>(),
+                ),
+                col::EXACT_RUN => Column::new(
+                    name,
+                    pts.iter()
+                        .map(|p| tables.exact && p.has_exact())
+                        .collect::<Vec<_>>(),
                 ),
                 col::STATUS => Column::new(
                     name,
@@ -408,10 +535,7 @@ fn mc_df(pts: &[Pt]) -> DataFrame {
             .into_iter()
             .enumerate()
         {
-            for (j, l) in [40.0_f64, 80.0, 120.0, 160.0, 200.0]
-                .into_iter()
-                .enumerate()
-            {
+            for (j, l) in BIN_ELLS.into_iter().enumerate() {
                 // A fixed pattern inside ±1.5σ; polarization biased when linear shifters
                 // are inverted with a monochromatic matrix (the paper's Fig. 6).
                 let pattern = ((p.id as usize * 7 + k * 3 + j * 5) % 7) as f64 / 3.0 - 1.0;
@@ -437,16 +561,74 @@ fn mc_df(pts: &[Pt]) -> DataFrame {
     .unwrap()
 }
 
+/// The exact band power of column `name` in bin `j` (ℓ = `l`): the true ones weighted 5%
+/// above the Monte-Carlo's input spectrum (another kernel), the reconstructed ones biased
+/// by 0.2% (TT) and [`Pt::exact_pol_bias`] (EE, BB).
+fn bin_value(p: &Pt, j: usize, l: f64, name: &str) -> f64 {
+    let shape = (100.0 / l).powi(2);
+    let truth = |amp: f64| 1.05 * amp * shape;
+    let pol = 1.0 + p.exact_pol_bias();
+    match name {
+        "ell" => l,
+        "delta_ell" => 40.0,
+        "n_classes" => 2.0 + j as f64,
+        "n_eq" => 12.0 - 2.0 * j as f64,
+        "kappa1" => kappa1(p.bandpass, p.bandwidth, p.fwhm, l),
+        "cl_true_tt" => truth(2000.0),
+        "cl_true_ee" => truth(20.0),
+        "cl_true_bb" => truth(0.05),
+        "cl_true_te" | "cl_rec_te" => truth(50.0),
+        "cl_rec_tt" => truth(2000.0) * 1.002,
+        "cl_rec_ee" => truth(20.0) * pol,
+        "cl_rec_bb" => truth(0.05) * pol,
+        "noise_tt" | "noise_ee" | "noise_bb" => 0.0,
+        "tensor_bb_r1" => 0.02 * shape,
+        "lensing_bb" => 0.005,
+        "delta_cl_bi_bb" => 0.01,
+        "delta_cl_bi_noise_bb" => 0.008,
+        "heterodyne_ratio" => 0.3,
+        "imager_ratio" => 0.2,
+        other => panic!("the fixture does not write exact bin column {other}"),
+    }
+}
+
+/// `exact_spectra.parquet`: the bins of the completed exact points, at the Monte-Carlo's ℓ.
+fn exact_df(pts: &[Pt]) -> DataFrame {
+    let pts: Vec<&Pt> = pts.iter().filter(|p| p.ok() && p.has_exact()).collect();
+    let rows = || {
+        pts.iter()
+            .flat_map(|p| BIN_ELLS.iter().enumerate().map(move |(j, l)| (*p, j, *l)))
+    };
+    let mut columns = vec![Column::new(
+        col::POINT_ID.into(),
+        rows().map(|(p, _, _)| p.id).collect::<Vec<_>>(),
+    )];
+    for q in &EXACT_BIN_COLUMNS {
+        let values: Vec<f64> = rows().map(|(p, j, l)| bin_value(p, j, l, q.name)).collect();
+        columns.push(if q.count {
+            Column::new(
+                q.name.into(),
+                values.iter().map(|v| *v as i64).collect::<Vec<_>>(),
+            )
+        } else {
+            Column::new(q.name.into(), values)
+        });
+    }
+    DataFrame::new_infer_height(columns).unwrap()
+}
+
 /// Which tables to write.
 #[derive(Clone, Copy)]
 pub struct Tables {
     pub kernels: bool,
     pub mc: bool,
+    pub exact: bool,
 }
 
 pub const ALL: Tables = Tables {
     kernels: true,
     mc: true,
+    exact: true,
 };
 
 /// Writes the fixture into `dir` (fresh), split over `dir/shards/<i>` when `shards` > 1.
@@ -499,13 +681,16 @@ fn write_points(
         } else {
             dir.join("shards").join(shard.to_string())
         };
-        write(&part, "points.parquet", points_df(&mine, tables.mc), meta);
+        write(&part, "points.parquet", points_df(&mine, tables), meta);
         write(&part, "ell.parquet", ell_df(&mine), meta);
         if tables.kernels {
             write(&part, "kernels.parquet", kernels_df(&mine), meta);
         }
         if tables.mc {
             write(&part, "mc_spectra.parquet", mc_df(&mine), meta);
+        }
+        if tables.exact {
+            write(&part, "exact_spectra.parquet", exact_df(&mine), meta);
         }
     }
     dir.to_path_buf()
