@@ -280,21 +280,6 @@ impl UvEngine {
         (starts, entries)
     }
 
-    /// The kernel samples of each baseline point (`n_freq` consecutive targets), as
-    /// (mode, sample) sorted by mode: the order in which one point's weights stay in cache
-    /// while each mode's sum is formed.
-    pub fn entries_by_point(&self) -> Vec<Vec<(u32, ModeEntry)>> {
-        let mut out: Vec<Vec<(u32, ModeEntry)>> =
-            vec![Vec::new(); self.targets.len() / self.n_freq.max(1)];
-        for (mode, entry) in self.samples() {
-            out[entry.target as usize / self.n_freq].push((mode, entry));
-        }
-        for point in &mut out {
-            point.sort_by_key(|(mode, _)| *mode);
-        }
-        out
-    }
-
     /// Every kernel sample as (mode, sample), target-major.
     fn samples(&self) -> impl Iterator<Item = (u32, ModeEntry)> + '_ {
         self.targets

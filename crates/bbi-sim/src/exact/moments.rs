@@ -83,12 +83,13 @@ pub(crate) fn class_moments(
         step * step
     };
     let mut out = vec![ClassMoments::default(); n_classes];
-    let width = 6 * operator.n_rows;
-    let all_chi = chi_of_modes(pipeline, operator);
+    let point_weights = PointWeights::new(pipeline, operator);
+    let mut chi = vec![0.0; 6 * operator.n_rows];
     let mut truth = vec![(0.0, 0.0); n_classes];
     for (j, mode) in pipeline.engine.mode_moments().iter().enumerate() {
         let here = &entries[starts[j]..starts[j + 1]];
-        let chi = &all_chi[j * width..(j + 1) * width];
+        mode_chi(here, n_freq, &point_weights, &mut chi);
+        let chi = &chi[..];
         let touched = truth_kernels(here, n_freq, n_classes, &weights, &mut truth);
         let tensor = templates.tensor.cl(mode.ell).bb * step2;
         let lensing = templates.lensing.cl(mode.ell).bb * step2;
@@ -116,40 +117,68 @@ fn pipeline_omega(pipeline: &Pipeline) -> f64 {
     .map_or(f64::NAN, |b| b.omega_sr)
 }
 
-/// χ of every row for every mode (mode-major, interleaved re, im): Σ over the mode's
-/// kernel samples of K·H (H̄ when mirrored). Per baseline point, its modes' χ are one
-/// matrix product H_p K_pᵀ of the point's n_freq targets' weights with the (sparse but
-/// small) kernel matrix of its modes: a dense product runs at the machine's vector speed,
-/// several times faster than the sample-by-sample sums it replaces.
-fn chi_of_modes(pipeline: &Pipeline, operator: &Operator) -> Vec<f64> {
-    let width = 6 * operator.n_rows;
-    let n_freq = pipeline.nodes.len();
-    let mut chi = vec![0.0; pipeline.engine.n_modes() * width];
-    for (p, point) in pipeline.engine.entries_by_point().iter().enumerate() {
-        let modes: Vec<u32> = point.chunk_by(|a, b| a.0 == b.0).map(|r| r[0].0).collect();
-        let mut sums = DMatrix::<f64>::zeros(width, modes.len());
-        for mirrored in [false, true] {
-            let mut kernel = DMatrix::<f64>::zeros(n_freq, modes.len());
-            let mut any = false;
-            for (m, run) in point.chunk_by(|a, b| a.0 == b.0).enumerate() {
-                for (_, e) in run.iter().filter(|(_, e)| e.mirrored == mirrored) {
-                    kernel[(e.target as usize % n_freq, m)] += e.kernel;
-                    any = true;
-                }
-            }
-            if any {
-                let h = operator.targets(p * n_freq, n_freq, mirrored);
-                sums.gemm(1.0, &h, &kernel, 1.0);
+/// The weights of each baseline point in the node basis V: A_p = H_p V (6 n_rows × k,
+/// H_p the point's n_freq targets), direct and conjugated. H_p = A_p Vᵀ up to rounding,
+/// so a mode's χ is Σ_p A_p (Vᵀ K_p,j): k products per point instead of n_freq.
+struct PointWeights {
+    direct: Vec<DMatrix<f64>>,
+    mirrored: Vec<DMatrix<f64>>,
+    /// The basis V row-major (node f's k coefficients at `[f·k..]`).
+    basis: Vec<f64>,
+    k: usize,
+}
+
+impl PointWeights {
+    fn new(pipeline: &Pipeline, operator: &Operator) -> Self {
+        let n_freq = pipeline.nodes.len();
+        let n_points = pipeline.sampler.n_points();
+        let of = |mirrored: bool| -> Vec<DMatrix<f64>> {
+            (0..n_points)
+                .map(|p| operator.targets(p * n_freq, n_freq, mirrored) * &operator.node_basis)
+                .collect()
+        };
+        let v = &operator.node_basis;
+        Self {
+            direct: of(false),
+            mirrored: of(true),
+            basis: (0..v.nrows())
+                .flat_map(|f| (0..v.ncols()).map(move |q| v[(f, q)]))
+                .collect(),
+            k: v.ncols(),
+        }
+    }
+}
+
+/// χ of every row for one mode (interleaved re, im): Σ over its kernel samples of K·H
+/// (H̄ when mirrored), taken point by point through the node basis. The mode's samples
+/// come in target order, so each point's are consecutive.
+fn mode_chi(here: &[ModeEntry], n_freq: usize, weights: &PointWeights, chi: &mut [f64]) {
+    chi.fill(0.0);
+    let k = weights.k;
+    let width = chi.len();
+    let mut reduced = vec![0.0; 2 * k];
+    for run in here.chunk_by(|a, b| a.target as usize / n_freq == b.target as usize / n_freq) {
+        let p = run[0].target as usize / n_freq;
+        reduced.fill(0.0);
+        for e in run {
+            let (f, half) = (e.target as usize % n_freq, usize::from(e.mirrored) * k);
+            let basis = &weights.basis[f * k..(f + 1) * k];
+            for (r, v) in reduced[half..half + k].iter_mut().zip(basis) {
+                *r += v * e.kernel;
             }
         }
-        for (&mode, column) in modes.iter().zip(sums.as_slice().chunks_exact(width)) {
-            let row = &mut chi[mode as usize * width..][..width];
-            for (x, s) in row.iter_mut().zip(column) {
-                *x += s;
+        for (q, &r) in reduced.iter().enumerate().filter(|(_, r)| **r != 0.0) {
+            let a = if q < k {
+                &weights.direct[p]
+            } else {
+                &weights.mirrored[p]
+            };
+            let column = &a.as_slice()[(q % k) * width..(q % k + 1) * width];
+            for (x, w) in chi.iter_mut().zip(column) {
+                *x += r * w;
             }
         }
     }
-    chi
 }
 
 /// Band-weighted kernels (Σ w_f K direct, Σ w_f K mirrored) of the true broadband

@@ -24,6 +24,8 @@ pub(crate) struct Operator {
     pub(crate) n_rows: usize,
     weights: Vec<f64>,
     conjugate: Vec<f64>,
+    /// Orthonormal basis (n_freq × k) of the frequency dependence of every weight.
+    pub(crate) node_basis: DMatrix<f64>,
 }
 
 impl Operator {
@@ -39,6 +41,7 @@ impl Operator {
             n_rows: broadband.nrows(),
             weights,
             conjugate,
+            node_basis: node_basis(pipeline),
         }
     }
 
@@ -91,6 +94,30 @@ fn on_band_integrals(pipeline: &Pipeline, broadband: &DMatrix<f64>) -> DMatrix<f
         });
     }
     g
+}
+
+/// Every weight H[r; p, ·, s] is, as a function of the node f, a combination of the rows
+/// of the phasor table (Re and Im of w_f e^{iφ0 δ f(x_f)} for every δ), so it lies in
+/// their span: an orthonormal basis of it, from the table's singular vectors above
+/// rounding (n_freq · ε of the largest). Its size is 1 for achromatic shifters (every
+/// row ∝ w_f) and about 13 of 32 for delay lines on a 20% band, which is what makes the
+/// per-mode sums cheap.
+fn node_basis(pipeline: &Pipeline) -> DMatrix<f64> {
+    let sampler = &pipeline.sampler;
+    let n_freq = pipeline.nodes.len();
+    let max_delta = sampler.max_delta();
+    let n_delta = 2 * max_delta as usize + 1;
+    let table = DMatrix::from_fn(2 * n_delta, n_freq, |row, f| {
+        let z = sampler.phasor((row % n_delta) as i32 - max_delta, f);
+        if row < n_delta { z.re } else { z.im }
+    });
+    let svd = table.svd(false, true);
+    let v_t = svd.v_t.expect("requested");
+    let largest = svd.singular_values.max();
+    let kept: Vec<usize> = (0..svd.singular_values.len())
+        .filter(|&i| svd.singular_values[i] > largest * n_freq as f64 * f64::EPSILON)
+        .collect();
+    DMatrix::from_fn(n_freq, kept.len(), |f, k| v_t[(kept[k], f)])
 }
 
 /// H[r; p, f, s] = Σ_δ G[r; p, s, δ] w_f e^{iφ0 δ f(x_f)}, as interleaved (re, im)
