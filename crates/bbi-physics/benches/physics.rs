@@ -1,6 +1,7 @@
 //! `ell_records` throughput over 10⁵ (ℓ, configuration) points: the analytic sweep's
 //! hot path (Gaussian and top-hat closed forms) and the numerical paths (tabulated
-//! band, refined kernel).
+//! band, refined kernel); and the refined kernel beside the approximate one on the same
+//! 2000 configurations × 50 ℓ, the shape of a sweep's points.
 
 use std::hint::black_box;
 
@@ -89,5 +90,28 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench);
+/// Sweep-shaped points (50 ℓ each, 10..=500, one sub-band count) of the same instruments
+/// with the approximate kernel (Gaussian closed form) and the refined kernel.
+fn bench_refined_beside_approximate(c: &mut Criterion) {
+    let ells: Vec<f64> = (1..=50).map(|i| 10.0 * f64::from(i)).collect();
+    let gaussian = instruments(2000, |b| Bandpass::gaussian(b).unwrap());
+    let top_hat = instruments(2000, |b| Bandpass::top_hat(b).unwrap());
+    let mut group = c.benchmark_group("refined_vs_approximate_1e5_points");
+    group.throughput(Throughput::Elements(POINTS as u64));
+    group.sample_size(10);
+    let cases = [
+        ("gaussian_approximate", &gaussian, KernelModel::Approximate),
+        ("gaussian_refined", &gaussian, KernelModel::Refined),
+        ("tophat_refined", &top_hat, KernelModel::Refined),
+    ];
+    for (name, insts, model) in cases {
+        assert_eq!(insts.len() * ells.len(), POINTS);
+        group.bench_function(name, |bencher| {
+            bencher.iter(|| black_box(run(black_box(insts), &ells, model)));
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench, bench_refined_beside_approximate);
 criterion_main!(benches);

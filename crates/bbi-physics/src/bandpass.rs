@@ -327,8 +327,8 @@ impl Bandpass {
                 if rule.iter().all(|&(t, _)| 1.0 + scale * t > 0.0) {
                     let total: f64 = rule.iter().map(|r| r.1).sum();
                     return rule
-                        .into_iter()
-                        .map(|(t, w)| (1.0 + scale * t, w / total))
+                        .iter()
+                        .map(|&(t, w)| (1.0 + scale * t, w / total))
                         .collect();
                 }
             }

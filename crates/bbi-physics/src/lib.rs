@@ -34,6 +34,7 @@
 mod bandpass;
 mod beam;
 mod error;
+mod expsum;
 mod kernels;
 mod phase;
 mod planck;

@@ -18,8 +18,35 @@ pub fn planck_x0(nu0_ghz: f64, t_k: f64) -> f64 {
 /// ∂_T B ∝ ν⁴ e^{hν/kT}/(e^{hν/kT} − 1)² = ν⁴ / (4 sinh²(hν/2kT)), hence
 /// ratio = x⁴ sinh²(x0/2) / sinh²(x0 x/2) (the sinh form avoids cancellation at low ν).
 pub fn planck_derivative_ratio(x: f64, x0: f64) -> f64 {
-    let ratio = (0.5 * x0).sinh() / (0.5 * x0 * x).sinh();
-    x.powi(4) * ratio * ratio
+    PlanckRatio::new(x0).at(x)
+}
+
+/// [`planck_derivative_ratio`] at one x0 for many x: sinh(x0/2) is computed once, so a
+/// node costs one sinh.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct PlanckRatio {
+    half_x0: f64,
+    sinh_half_x0: f64,
+}
+
+impl PlanckRatio {
+    pub(crate) fn new(x0: f64) -> Self {
+        Self {
+            half_x0: 0.5 * x0,
+            sinh_half_x0: (0.5 * x0).sinh(),
+        }
+    }
+
+    /// x⁴ sinh²(x0/2) / sinh²(x0 x/2), dimensionless.
+    pub(crate) fn at(&self, x: f64) -> f64 {
+        let ratio = self.sinh_half_x0 / (self.half_x0 * x).sinh();
+        x.powi(4) * ratio * ratio
+    }
+
+    /// d ln R/dx = 4/x − x0 coth(x0 x/2): how strongly the ratio tilts a band.
+    pub(crate) fn log_slope(&self, x: f64) -> f64 {
+        4.0 / x - 2.0 * self.half_x0 / (self.half_x0 * x).tanh()
+    }
 }
 
 /// Diagnostic only: the exponent α of the paper's eq. dpdt, α = x0 (e^{x0}+1)/(e^{x0}−1)

@@ -1,9 +1,43 @@
 //! Gauss–Legendre rules: the one integration scheme of the crate (smooth integrands on
 //! bounded panels; every kink of a bandpass is placed on a panel edge).
 
-/// Nodes and weights of the n-point Gauss–Legendre rule on [−1, 1] (Newton iteration on
-/// P_n from the Chebyshev-like initial guess; converged to machine precision).
-pub(crate) fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
+use std::borrow::Cow;
+use std::sync::OnceLock;
+
+/// Rules of up to this many nodes are computed once per process: the kernels rebuild
+/// their grids for every instrument.
+const CACHED_NODES: usize = 32;
+
+type Rule = Vec<(f64, f64)>;
+
+static LEGENDRE: [OnceLock<Rule>; CACHED_NODES + 1] = [const { OnceLock::new() }; CACHED_NODES + 1];
+static HERMITE: [OnceLock<Rule>; CACHED_NODES + 1] = [const { OnceLock::new() }; CACHED_NODES + 1];
+
+/// The rule of `n` nodes from `cache`, or computed afresh beyond [`CACHED_NODES`].
+fn cached(
+    cache: &'static [OnceLock<Rule>],
+    n: usize,
+    compute: fn(usize) -> Rule,
+) -> Cow<'static, [(f64, f64)]> {
+    match cache.get(n) {
+        Some(cell) => Cow::Borrowed(cell.get_or_init(|| compute(n))),
+        None => Cow::Owned(compute(n)),
+    }
+}
+
+/// Nodes and weights of the n-point Gauss–Legendre rule on [−1, 1].
+pub(crate) fn gauss_legendre(n: usize) -> Cow<'static, [(f64, f64)]> {
+    cached(&LEGENDRE, n, compute_gauss_legendre)
+}
+
+/// Nodes and weights of the n-point Gauss–Hermite rule, ∫ f(t) e^{−t²} dt ≈ Σ w f(t).
+pub(crate) fn gauss_hermite(n: usize) -> Cow<'static, [(f64, f64)]> {
+    cached(&HERMITE, n, compute_gauss_hermite)
+}
+
+/// The Gauss–Legendre rule by Newton iteration on P_n from the Chebyshev-like initial
+/// guess, converged to machine precision.
+fn compute_gauss_legendre(n: usize) -> Rule {
     let mut rule = Vec::with_capacity(n);
     for i in 0..n {
         let mut t = (std::f64::consts::PI * (i as f64 + 0.75) / (n as f64 + 0.5)).cos();
@@ -27,10 +61,9 @@ pub(crate) fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
     rule
 }
 
-/// Nodes and weights of the n-point Gauss–Hermite rule, ∫ f(t) e^{−t²} dt ≈ Σ w f(t)
-/// (Newton iteration on the orthonormal Hermite recurrence; Numerical Recipes' gauher
-/// initial guesses).
-pub(crate) fn gauss_hermite(n: usize) -> Vec<(f64, f64)> {
+/// The Gauss–Hermite rule by Newton iteration on the orthonormal Hermite recurrence
+/// (Numerical Recipes' gauher initial guesses).
+fn compute_gauss_hermite(n: usize) -> Rule {
     let pi_quarter = std::f64::consts::PI.powf(-0.25);
     let nf = n as f64;
     let mut roots = vec![0.0; n];

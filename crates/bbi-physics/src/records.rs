@@ -122,10 +122,12 @@ enum ClosedForm {
 /// the erf form) and no centroid shift (symmetry). Approximate kernel, tabulated band:
 /// Ω_s in closed form (erf per linear segment). Refined kernel: Ω_s = β̃^T(u0, u0) by
 /// Gauss–Legendre panels refined geometrically around x = 1. Centroid and ∫|K|² d²w:
-/// exact w-integrals of pairs of band frequencies on an ℓ-independent (s, m) grid (see
-/// the `window` module); with a fixed beam Ω the m-sums are precomputed, so one ℓ costs
-/// ~10² exponentials (~2·10³ for the refined kernel with a scaling beam). Grids are built
-/// lazily, once, and the evaluator is `Sync` (share it between threads).
+/// exact w-integrals of pairs of band frequencies, in coordinates where the ℓ-dependent
+/// exponent depends on one variable only (s = x − x' for a fixed beam, the angle of
+/// (x, x') for Ω_x = Ω/x²); the other is integrated once (see the `window` module). The
+/// Planck and band weights are tabulated on the nodes once, and one ℓ costs a few tens of
+/// exponentials per integral (the rest by Taylor series on precomputed moments). Grids are
+/// built lazily, once, and the evaluator is `Sync` (share it between threads).
 ///
 /// Sub-band penalties K_sp^SB(ℓ, n) = n κ1(ℓ; b/n)^{3/2} need κ1 of the band stretched
 /// to b/n: closed form for the approximate kernel of a Gaussian band, otherwise an
@@ -242,7 +244,7 @@ impl EllEvaluator {
         let shift = match self.closed {
             // Symmetric bands, approximate kernel: the window is symmetric about u0.
             ClosedForm::Gaussian { .. } | ClosedForm::TopHat { .. } => 0.0,
-            _ => ell * (self.pairs().sums((ell / (2.0 * PI)).powi(2)).1 - 1.0),
+            _ => ell * self.pairs().sums((ell / (2.0 * PI)).powi(2)).1,
         };
         Ok(KernelSummary {
             kappa1,

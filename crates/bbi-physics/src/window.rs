@@ -1,24 +1,39 @@
-//! ℓ-independent quadrature grids for the window-function integrals of one instrument.
+//! ℓ-independent quadrature for the effective beam and the window-function integrals of
+//! one instrument; every ℓ then costs one-dimensional sums of exponentials ([`ExpSum`]).
 //!
-//! For a kernel K(u0, w) = Σ_x weight(x) Ã_x(x u0 − w) (Gaussian Ã_x of solid angle
-//! Ω_x), the w-integral of a product of two beams is exact:
+//! Effective beam: K(u0, u0) = ∫ weight(x) Ω_x exp(−πΩ_x u0² (x − 1)²) dx on
+//! Gauss–Legendre panels refined geometrically around x = 1.
+//!
+//! Window: for a kernel K(u0, w) = ∫ weight(x) Ã_x(x u0 − w) dx (Gaussian Ã_x of solid
+//! angle Ω_x), the w-integral of a product of two beams is exact:
 //! ∫ Ã_a(x u0 − w) Ã_b(x' u0 − w) d²w = A exp(−π A u0² (x − x')²), A = Ω_aΩ_b/(Ω_a + Ω_b),
 //! with w·û0 centroid u0 C, C = (Ω_a x + Ω_b x')/(Ω_a + Ω_b). So ∫|K|² d²w and its first
-//! moment are double integrals over (x, x'), done here in s = x − x' ≥ 0 (symmetry) and
-//! m = (x + x')/2. The Gaussian factor exp(−π A u0² s²) narrows as ℓ grows: geometric
-//! panels in s (edges s_max·2⁻ᵏ, k ≤ 12) resolve it without an ℓ-dependent grid while its
-//! width 1/(u0√(πΩ/2)) exceeds s_max/4096 (ℓ ≲ 6·10⁴ for 15° and a 20% Gaussian band),
-//! and the m-panels break at every kink of a tabulated band (x_k ± s/2).
+//! moment are double integrals over (x, x'). In suitable coordinates the exponent depends
+//! on one of them only, the separation; the other is integrated once per instrument:
+//! - one Ω for every x: A = Ω/2 and C = m in s = x − x' ≥ 0 (symmetry) and
+//!   m = (x + x')/2; the exponent is πΩu0²s²/2.
+//! - Ω_x = Ω/x² (refined kernel, diffraction-scaled beam): A = Ω/ρ² with ρ² = x² + x'²,
+//!   and the exponent πΩu0²τ² depends only on the angle τ = (x − x')/ρ ∈ (−1, 1). With
+//!   κ = (x + x')/ρ = √(2 − τ²): x, x' = ρ(κ ± τ)/2, dx dx' = ρ dρ dτ/κ and
+//!   C = ρκ(1 − τ²)/2.
+//!
+//! The Gaussian factor narrows as ℓ grows: geometric panels in the separation (edges
+//! max·2⁻ᵏ, k ≤ 12) resolve it without an ℓ-dependent grid while its width exceeds
+//! max/4096 (ℓ ≲ 6·10⁴ for 15° and a 20% Gaussian band); the other variable's panels break
+//! at every kink of a tabulated band.
 
-use std::f64::consts::PI;
+use std::borrow::Cow;
+use std::f64::consts::{PI, SQRT_2};
 
 use crate::bandpass::GAUSSIAN_CUT_INTEGRALS;
+use crate::expsum::ExpSum;
+use crate::planck::{PlanckRatio, planck_x0};
 use crate::quadrature::{composite, gauss_hermite, gauss_legendre, uniform_edges};
 use crate::{Bandpass, Instrument, KernelModel};
 
-/// Geometric s-panels: s_max·2⁻ᵏ for k ≤ this.
+/// Geometric panels in the separation: max·2⁻ᵏ for k ≤ this.
 const GEOMETRIC_LEVELS: i32 = 12;
-/// Gauss–Legendre nodes per s-panel.
+/// Gauss–Legendre nodes per panel of the separation (and of the effective beam).
 const NODES: usize = 8;
 /// Smooth m-ranges: 4 panels of this many nodes (a Gaussian band's e^{−(m−1)²/σ²} over
 /// ±6σ needs 12 for 10⁻¹¹).
@@ -26,24 +41,37 @@ const NODES_SMOOTH_M: usize = 12;
 /// Gauss–Hermite nodes in m for a Gaussian band, whose J(m + s/2)J(m − s/2) is exactly
 /// e^{−s²/4σ²}e^{−(m−1)²/σ²}/(2πσ²) (used unless ν = 0 is within 6.5σ of ν0).
 const NODES_HERMITE_M: usize = 16;
-/// Nodes per m-panel between the kinks of a table.
+/// Nodes per panel between the kinks of a table (in m, or in ρ): J(x)J(x') is quadratic
+/// there, which 4 nodes integrate exactly; the Planck ratios of β̃^T (e^{x0(1−x)}-like for
+/// large x0 = hν0/kT) need 8 for 10⁻¹⁰.
 const NODES_BETWEEN_KINKS: usize = 4;
-/// Tables with more rows skip the s-kinks at row differences (O(rows²) edges).
+const NODES_BETWEEN_KINKS_REFINED: usize = 8;
+/// Tables with more rows skip the separation kinks at row pairs (O(rows²) edges).
 const MAX_ROWS_FOR_KINKS: usize = 40;
-/// exp(−45) ≈ 3·10⁻²⁰: beyond, a pair no longer contributes.
-const CUTOFF: f64 = 45.0;
+/// Gaussian band with Ω_x = Ω/x²: J(x)J(x') = e^{−τ²/2σ²} e^{−(ρ−κ)²/2σ²}/(2πσ²), so
+/// nothing beyond τ = 9.5σ or |ρ − κ| = 9.5σ (e^{−45} ≈ 3·10⁻²⁰).
+const GAUSSIAN_REACH: f64 = 9.5;
+/// Gauss–Hermite nodes in ρ − κ for that product (see `RhoRules::gaussian_rho`).
+const NODES_HERMITE_RHO: usize = 10;
+/// Wide bands cut at ν = 0 instead: Gauss–Legendre panels over the cut reach (3 × 16
+/// nodes integrate a Gaussian over ±9σ to 10⁻¹³).
+const PANELS_GAUSSIAN_RHO: usize = 3;
+const NODES_GAUSSIAN_RHO: usize = 16;
+/// A band without inner kinks (top-hat): one ρ-panel of a smooth integrand (Planck
+/// ratios and 1/ρ).
+const NODES_SMOOTH_RHO: usize = 12;
 
 /// Spectral weight of the kernel at x: J_N(x) × [∂_T B ratio for β̃^T], and Ω_x.
 pub(crate) struct Spectral<'a> {
     instrument: &'a Instrument,
-    x0: Option<f64>,
+    planck: Option<PlanckRatio>,
 }
 
 impl<'a> Spectral<'a> {
     pub(crate) fn new(instrument: &'a Instrument, model: KernelModel) -> Self {
-        let x0 = (model == KernelModel::Refined)
-            .then(|| crate::planck::planck_x0(instrument.nu0_ghz, instrument.t_cmb_k));
-        Self { instrument, x0 }
+        let planck = (model == KernelModel::Refined)
+            .then(|| PlanckRatio::new(planck_x0(instrument.nu0_ghz, instrument.t_cmb_k)));
+        Self { instrument, planck }
     }
 
     fn weight(&self, x: f64) -> f64 {
@@ -52,19 +80,33 @@ impl<'a> Spectral<'a> {
 
     /// The weight without J_N: the Planck ratio for β̃^T, 1 for β̃.
     fn spectral_factor(&self, x: f64) -> f64 {
-        self.x0
-            .map_or(1.0, |x0| crate::planck::planck_derivative_ratio(x, x0))
+        self.planck.map_or(1.0, |planck| planck.at(x))
+    }
+
+    /// d ln(spectral factor)/dx.
+    fn log_slope(&self, x: f64) -> f64 {
+        self.planck.map_or(0.0, |planck| planck.log_slope(x))
     }
 
     fn omega(&self, x: f64) -> f64 {
-        match self.x0 {
-            Some(_) => self.instrument.beam.omega_at(x),
-            None => self.instrument.beam.omega_sr,
+        if self.scaled_beam() {
+            self.instrument.beam.omega_at(x)
+        } else {
+            self.instrument.beam.omega_sr
         }
     }
 
-    fn constant_omega(&self) -> bool {
-        self.x0.is_none() || !self.instrument.beam.frequency_scaling
+    fn nodes_between_kinks(&self) -> usize {
+        if self.planck.is_some() {
+            NODES_BETWEEN_KINKS_REFINED
+        } else {
+            NODES_BETWEEN_KINKS
+        }
+    }
+
+    /// True when Ω_x = Ω/x² (refined kernel with a diffraction-scaled beam).
+    fn scaled_beam(&self) -> bool {
+        self.planck.is_some() && self.instrument.beam.frequency_scaling
     }
 }
 
@@ -129,158 +171,264 @@ fn m_edges(band: &Bandpass, (lo, hi): (f64, f64), rows: &[f64], s: f64) -> Optio
     })
 }
 
-/// Pair grid of one instrument and kernel model.
+/// One node of the window sums: (rate q with exponent −|u0|² q, [power, power·(C − 1)]).
+type WindowNode = (f64, [f64; 2]);
+
+/// Adds the pair integrand `f` (in sr) and its centroid excess `excess` = C − 1.
+fn accumulate(sums: &mut [f64; 2], f: f64, excess: f64) {
+    sums[0] += f;
+    sums[1] += f * excess;
+}
+
+/// Window nodes with one Ω for every x (A = Ω/2, C = m): per s-node, the m-integral of
+/// 2 weight(x) weight(x') A (the factor 2 folds s < 0 onto s > 0).
+fn difference_nodes(instrument: &Instrument, spectral: &Spectral) -> Vec<WindowNode> {
+    let band = &instrument.bandpass;
+    let support = band.support(GAUSSIAN_CUT_INTEGRALS);
+    let rows = kinks(band);
+    let a = 0.5 * instrument.beam.omega_sr;
+    let rule = gauss_legendre(if rows.len() > 2 {
+        spectral.nodes_between_kinks()
+    } else {
+        NODES_SMOOTH_M
+    });
+    let hermite = band
+        .sigma_x()
+        .filter(|sigma| 1.0 - 6.5 * sigma > 0.0)
+        .map(|sigma| (sigma, gauss_hermite(NODES_HERMITE_M)));
+    s_nodes(band, support, &rows)
+        .into_iter()
+        .filter_map(|(s, ws)| {
+            let [power, moment] = match &hermite {
+                Some((sigma, h)) => hermite_m_column(s, *sigma, h, spectral),
+                None => panel_m_column(s, &m_edges(band, support, &rows, s)?, &rule, spectral),
+            };
+            let f = 2.0 * ws * a;
+            Some((PI * a * s * s, [f * power, f * moment]))
+        })
+        .collect()
+}
+
+/// ∫ J(x)J(x') R(x)R(x') [1, m − 1] dm at separation s for a Gaussian band, whose
+/// J(m + s/2)J(m − s/2) is a Gaussian in m (Gauss–Hermite, m − 1 = σt).
+fn hermite_m_column(s: f64, sigma: f64, rule: &[(f64, f64)], spectral: &Spectral) -> [f64; 2] {
+    let product = (-s * s / (4.0 * sigma * sigma)).exp() / (2.0 * PI * sigma * sigma);
+    let mut sums = [0.0; 2];
+    for &(t, wt) in rule {
+        let offset = sigma * t;
+        let (x, xp) = (1.0 + offset + 0.5 * s, 1.0 + offset - 0.5 * s);
+        if x > 0.0 && xp > 0.0 {
+            let f =
+                sigma * wt * product * spectral.spectral_factor(x) * spectral.spectral_factor(xp);
+            accumulate(&mut sums, f, offset);
+        }
+    }
+    sums
+}
+
+/// ∫ weight(x) weight(x') [1, m − 1] dm at separation s on Gauss–Legendre panels.
+fn panel_m_column(s: f64, edges: &[f64], rule: &[(f64, f64)], spectral: &Spectral) -> [f64; 2] {
+    let mut sums = [0.0; 2];
+    for panel in edges.windows(2) {
+        let (mid, half) = (0.5 * (panel[0] + panel[1]), 0.5 * (panel[1] - panel[0]));
+        for &(t, wt) in rule {
+            let offset = (mid - 1.0) + half * t;
+            let (x, xp) = (1.0 + offset + 0.5 * s, 1.0 + offset - 0.5 * s);
+            if x > 0.0 && xp > 0.0 {
+                accumulate(
+                    &mut sums,
+                    half * wt * spectral.weight(x) * spectral.weight(xp),
+                    offset,
+                );
+            }
+        }
+    }
+    sums
+}
+
+/// Window nodes with Ω_x = Ω/x²: per τ-node (τ ≥ 0, doubled for τ < 0), the ρ-integral
+/// of weight(x) weight(x') (Ω/ρ²)(ρ/κ), at rate πΩτ².
+fn polar_nodes(instrument: &Instrument, spectral: &Spectral) -> Vec<WindowNode> {
+    let band = &instrument.bandpass;
+    let (lo, hi) = band.support(GAUSSIAN_CUT_INTEGRALS);
+    let rows = kinks(band);
+    let omega = instrument.beam.omega_sr;
+    // τ of the support's corner (hi, lo); a Gaussian's e^{−τ²/2σ²} ends sooner.
+    let corner = (hi - lo) / hi.hypot(lo);
+    let tau_max = band
+        .sigma_x()
+        .map_or(corner, |sigma| (GAUSSIAN_REACH * sigma).min(corner));
+    let mut edges = vec![0.0];
+    edges.extend((0..=GEOMETRIC_LEVELS).map(|k| tau_max * 2f64.powi(-k)));
+    if let Some(sigma) = band.sigma_x() {
+        // The outer geometric panels outgrow the band's e^{−τ²/2σ²}: keep them within
+        // 1.5σ (8 nodes then hold the centroid to ~10⁻¹² of ℓ).
+        let panels = (tau_max / (1.5 * sigma)).ceil() as usize;
+        edges.extend(uniform_edges(0.0, tau_max, panels));
+    }
+    if rows.len() <= MAX_ROWS_FOR_KINKS {
+        // Two row lines x = x_k, x' = x_l meet at τ = (x_l − x_k)/√(x_k² + x_l²).
+        for (i, a) in rows.iter().enumerate() {
+            let meet = rows[i + 1..].iter().map(|b| (b - a) / b.hypot(*a));
+            edges.extend(meet.filter(|&t| t < tau_max));
+        }
+    }
+    let rho = RhoRules::new(band, (lo, hi), rows);
+    composite(&sorted_unique(edges), NODES)
+        .into_iter()
+        .filter_map(|(tau, wt)| {
+            let kappa = (2.0 - tau * tau).sqrt();
+            let [power, moment] = rho.integral(tau, kappa, spectral)?;
+            let f = 2.0 * wt * omega / kappa;
+            Some((PI * omega * tau * tau, [f * power, f * moment]))
+        })
+        .collect()
+}
+
+/// C − 1 at (τ, ρ = κ + δ), from C = ρκ(1 − τ²)/2 and κ² = 2 − τ² without cancellation.
+fn polar_excess(tau: f64, kappa: f64, delta: f64) -> f64 {
+    let t2 = tau * tau;
+    0.5 * (t2 * (t2 - 3.0) + kappa * delta * (1.0 - t2))
+}
+
+/// The ρ-integrals ∫ weight(x) weight(x') [1, C − 1] dρ/ρ at fixed τ.
+struct RhoRules<'a> {
+    band: &'a Bandpass,
+    support: (f64, f64),
+    /// Kinks of the band inside its support (table rows).
+    rows: Vec<f64>,
+    hermite: Cow<'static, [(f64, f64)]>,
+    panel: Cow<'static, [(f64, f64)]>,
+}
+
+impl<'a> RhoRules<'a> {
+    fn new(band: &'a Bandpass, (lo, hi): (f64, f64), rows: Vec<f64>) -> Self {
+        let nodes = match band {
+            Bandpass::Gaussian { .. } => NODES_GAUSSIAN_RHO,
+            _ if rows.len() > 2 => NODES_BETWEEN_KINKS_REFINED,
+            _ => NODES_SMOOTH_RHO,
+        };
+        Self {
+            band,
+            support: (lo, hi),
+            rows: rows.into_iter().filter(|&k| k > lo && k < hi).collect(),
+            hermite: gauss_hermite(NODES_HERMITE_RHO),
+            panel: gauss_legendre(nodes),
+        }
+    }
+
+    /// [power, moment] integrals at τ; None where (x, x') leaves the support.
+    fn integral(&self, tau: f64, kappa: f64, spectral: &Spectral) -> Option<[f64; 2]> {
+        let (lo, hi) = self.support;
+        let (a, b) = (2.0 * lo / (kappa - tau), 2.0 * hi / (kappa + tau));
+        if let Some(sigma) = self.band.sigma_x() {
+            return Some(self.gaussian_rho(tau, kappa, sigma, (a, b), spectral));
+        }
+        if b <= a {
+            return None;
+        }
+        let kinks = self
+            .rows
+            .iter()
+            .flat_map(|&k| [2.0 * k / (kappa + tau), 2.0 * k / (kappa - tau)]);
+        let mut edges = vec![a, b];
+        edges.extend(kinks.filter(|&r| r > a && r < b));
+        let edges = sorted_unique(edges);
+        Some(self.panels_rho(tau, kappa, &edges, |x, xp, _| {
+            spectral.weight(x) * spectral.weight(xp)
+        }))
+    }
+
+    /// Gaussian band: J(x)J(x') = e^{−τ²/2σ²}e^{−δ²/2σ²}/(2πσ²), δ = ρ − κ. Gauss–Hermite
+    /// in δ = √2σt unless the band is cut at ν = 0 (the support's other ends are beyond
+    /// e^{−36}) where the Gaussian, tilted by the rest of the integrand, still has mass:
+    /// with λ = d ln[R(x)R(x')/ρ]/dρ at ρ = κ the product peaks near κ + λσ², and Hermite
+    /// needs that 8.5σ above ρ = 0 and a mild tilt, |λ|√2σ ≤ 4 (e^{λδ} is then exact to
+    /// ~10⁻¹³ with 10 nodes). Gauss–Legendre panels over the cut range otherwise.
+    fn gaussian_rho(
+        &self,
+        tau: f64,
+        kappa: f64,
+        sigma: f64,
+        (a, b): (f64, f64),
+        spectral: &Spectral,
+    ) -> [f64; 2] {
+        let tails = (-0.5 * tau * tau / (sigma * sigma)).exp() / (2.0 * PI * sigma * sigma);
+        let (xa, xb) = (0.5 * kappa * (kappa + tau), 0.5 * kappa * (kappa - tau));
+        let tilt = 0.5 * (kappa + tau) * spectral.log_slope(xa)
+            + 0.5 * (kappa - tau) * spectral.log_slope(xb)
+            - 1.0 / kappa;
+        let mild = tilt.abs() * SQRT_2 * sigma <= 4.0;
+        if mild && (self.support.0 > 0.0 || kappa + tilt * sigma * sigma >= 8.5 * sigma) {
+            let scale = SQRT_2 * sigma;
+            let mut sums = [0.0; 2];
+            for &(t, wt) in self.hermite.iter() {
+                let delta = scale * t;
+                let rho = kappa + delta;
+                let (x, xp) = (0.5 * rho * (kappa + tau), 0.5 * rho * (kappa - tau));
+                let f = wt * spectral.spectral_factor(x) * spectral.spectral_factor(xp) / rho;
+                accumulate(&mut sums, f, polar_excess(tau, kappa, delta));
+            }
+            return sums.map(|v| v * scale * tails);
+        }
+        let reach = GAUSSIAN_REACH * sigma;
+        let edges = uniform_edges(
+            a.max(kappa - reach),
+            b.min(kappa + reach),
+            PANELS_GAUSSIAN_RHO,
+        );
+        self.panels_rho(tau, kappa, &edges, |x, xp, delta| {
+            let core = (-0.5 * delta * delta / (sigma * sigma)).exp();
+            tails * core * spectral.spectral_factor(x) * spectral.spectral_factor(xp)
+        })
+    }
+
+    /// Gauss–Legendre panels between `edges` in ρ of weights(x, x', δ)/ρ.
+    fn panels_rho(
+        &self,
+        tau: f64,
+        kappa: f64,
+        edges: &[f64],
+        weights: impl Fn(f64, f64, f64) -> f64,
+    ) -> [f64; 2] {
+        let mut sums = [0.0; 2];
+        for panel in edges.windows(2) {
+            let (mid, half) = (0.5 * (panel[0] + panel[1]), 0.5 * (panel[1] - panel[0]));
+            for &(t, wt) in self.panel.iter() {
+                let delta = (mid - kappa) + half * t;
+                let rho = kappa + delta;
+                let (x, xp) = (0.5 * rho * (kappa + tau), 0.5 * rho * (kappa - tau));
+                let f = half * wt * weights(x, xp, delta) / rho;
+                accumulate(&mut sums, f, polar_excess(tau, kappa, delta));
+            }
+        }
+        sums
+    }
+}
+
+/// Window sums of one instrument and kernel model.
 #[derive(Debug)]
 pub(crate) struct PairGrid {
-    /// s-nodes, ascending.
-    s: Vec<f64>,
-    /// Per s-node, the range of its m-nodes in `f`, `a`, `c`.
-    start: Vec<usize>,
-    /// 2 w_s w_m weight(x) weight(x') A: the pair's contribution at u0 = 0.
-    f: Vec<f64>,
-    a: Vec<f64>,
-    c: Vec<f64>,
-    /// With one Ω for every x (A = Ω/2, C = m), the m-sums per s-node.
-    reduced: Option<(f64, Vec<f64>, Vec<f64>)>,
-    a_min: f64,
+    sum: ExpSum<2>,
 }
 
 impl PairGrid {
     pub(crate) fn new(instrument: &Instrument, model: KernelModel) -> Self {
         let spectral = Spectral::new(instrument, model);
-        let band = &instrument.bandpass;
-        let support = band.support(GAUSSIAN_CUT_INTEGRALS);
-        let rows = kinks(band);
-        let s_nodes = s_nodes(band, support, &rows);
-        let rule = if rows.len() > 2 {
-            gauss_legendre(NODES_BETWEEN_KINKS)
+        let nodes = if spectral.scaled_beam() {
+            polar_nodes(instrument, &spectral)
         } else {
-            gauss_legendre(NODES_SMOOTH_M)
+            difference_nodes(instrument, &spectral)
         };
-        let mut grid = Self::with_capacity(s_nodes.len());
-        let hermite = band
-            .sigma_x()
-            .filter(|sigma| 1.0 - 6.5 * sigma > 0.0)
-            .map(|sigma| (sigma, gauss_hermite(NODES_HERMITE_M)));
-        for &(s, ws) in &s_nodes {
-            if let Some((sigma, hermite_rule)) = &hermite {
-                grid.push_hermite_column(s, ws, *sigma, hermite_rule, &spectral);
-            } else if let Some(edges) = m_edges(band, support, &rows, s) {
-                grid.push_panel_column(s, ws, &edges, &rule, &spectral);
-            }
-        }
-        grid.start.push(grid.f.len());
-        if spectral.constant_omega() {
-            grid.reduced = Some(grid.reduced_sums(0.5 * instrument.beam.omega_sr));
-        }
-        grid
-    }
-
-    fn with_capacity(columns: usize) -> Self {
         Self {
-            s: Vec::with_capacity(columns),
-            start: Vec::with_capacity(columns + 1),
-            f: Vec::new(),
-            a: Vec::new(),
-            c: Vec::new(),
-            reduced: None,
-            a_min: f64::INFINITY,
+            sum: ExpSum::new(nodes),
         }
     }
 
-    /// Opens the m-nodes of s-node `s`: every s-node owns one contiguous range.
-    fn begin_column(&mut self, s: f64) {
-        self.s.push(s);
-        self.start.push(self.f.len());
-    }
-
-    /// A Gaussian band's column, in closed form: J(m + s/2)J(m − s/2) is a Gaussian in m.
-    fn push_hermite_column(
-        &mut self,
-        s: f64,
-        ws: f64,
-        sigma: f64,
-        rule: &[(f64, f64)],
-        spectral: &Spectral,
-    ) {
-        let product = (-s * s / (4.0 * sigma * sigma)).exp() / (2.0 * PI * sigma * sigma);
-        self.begin_column(s);
-        for &(t, wt) in rule {
-            let m = 1.0 + sigma * t;
-            let (x, xp) = (m + 0.5 * s, m - 0.5 * s);
-            let weight = product * spectral.spectral_factor(x) * spectral.spectral_factor(xp);
-            self.push_pair(2.0 * ws * sigma * wt * weight, x, xp, spectral);
-        }
-    }
-
-    /// A column of Gauss–Legendre panels in m between `edges`, J evaluated node by node.
-    fn push_panel_column(
-        &mut self,
-        s: f64,
-        ws: f64,
-        edges: &[f64],
-        rule: &[(f64, f64)],
-        spectral: &Spectral,
-    ) {
-        self.begin_column(s);
-        for panel in edges.windows(2) {
-            let (mid, half) = (0.5 * (panel[0] + panel[1]), 0.5 * (panel[1] - panel[0]));
-            for &(t, wt) in rule {
-                let m = mid + half * t;
-                let (x, xp) = (m + 0.5 * s, m - 0.5 * s);
-                let weight = spectral.weight(x) * spectral.weight(xp);
-                self.push_pair(2.0 * ws * half * wt * weight, x, xp, spectral);
-            }
-        }
-    }
-
-    /// With A = `a` for every pair, exp(−π A u0² s²) leaves the m-sums: precompute them.
-    fn reduced_sums(&self, a: f64) -> (f64, Vec<f64>, Vec<f64>) {
-        let sums = |values: &dyn Fn(usize) -> f64| -> Vec<f64> {
-            self.start
-                .windows(2)
-                .map(|r| (r[0]..r[1]).map(values).sum())
-                .collect()
-        };
-        let r0 = sums(&|j| self.f[j]);
-        let r1 = sums(&|j| self.f[j] * self.c[j]);
-        (a, r0, r1)
-    }
-
-    /// Records the pair (x, x') of quadrature weight × spectral weights `weight`.
-    fn push_pair(&mut self, weight: f64, x: f64, xp: f64, spectral: &Spectral) {
-        if weight == 0.0 || x <= 0.0 || xp <= 0.0 {
-            return;
-        }
-        let (oa, ob) = (spectral.omega(x), spectral.omega(xp));
-        let a = oa * ob / (oa + ob);
-        self.f.push(weight * a);
-        self.a.push(a);
-        self.c.push((oa * x + ob * xp) / (oa + ob));
-        self.a_min = self.a_min.min(a);
-    }
-
-    /// (∫|K|² d²w in sr², centroid of w·û0 in units of |u0|) at |u0|² = `u02`.
+    /// (∫|K|² d²w in sr², centroid excess ∫(w·û0/|u0| − 1)|K|² d²w / ∫|K|² d²w) at
+    /// |u0|² = `u02`.
     pub(crate) fn sums(&self, u02: f64) -> (f64, f64) {
-        let q0 = PI * u02;
-        let (mut power, mut moment) = (0.0, 0.0);
-        for (k, &s) in self.s.iter().enumerate() {
-            let q = q0 * s * s;
-            if q * self.a_min > CUTOFF {
-                break;
-            }
-            if let Some((a, r0, r1)) = &self.reduced {
-                let e = (-q * a).exp();
-                power += r0[k] * e;
-                moment += r1[k] * e;
-            } else {
-                for j in self.start[k]..self.start[k + 1] {
-                    let e = self.f[j] * (-q * self.a[j]).exp();
-                    power += e;
-                    moment += e * self.c[j];
-                }
-            }
-        }
+        let [power, moment] = self.sum.eval(u02);
         (power, moment / power)
     }
 }
@@ -289,10 +437,8 @@ impl PairGrid {
 /// around x = 1 (the ridge narrows as 1/ℓ), breaking at every kink of the band.
 #[derive(Debug)]
 pub(crate) struct CentreNodes {
-    x: Vec<f64>,
-    /// Quadrature weight × spectral weight × Ω_x.
-    w: Vec<f64>,
-    omega: Vec<f64>,
+    /// Rates πΩ_x(x − 1)², weights: quadrature weight × spectral weight × Ω_x.
+    sum: ExpSum<1>,
 }
 
 impl CentreNodes {
@@ -310,31 +456,26 @@ impl CentreNodes {
             edges.push(1.0);
         }
         edges.extend(kinks(band).into_iter().filter(|&x| x > lo && x < hi));
-        let nodes = composite(&sorted_unique(edges), NODES);
-        let mut out = Self {
-            x: Vec::with_capacity(nodes.len()),
-            w: Vec::with_capacity(nodes.len()),
-            omega: Vec::with_capacity(nodes.len()),
-        };
-        for (x, w) in nodes {
-            let weight = spectral.weight(x);
-            if weight > 0.0 {
-                let omega = spectral.omega(x);
-                out.x.push(x);
-                out.w.push(w * weight * omega);
-                out.omega.push(omega);
-            }
+        if lo == 0.0 && spectral.scaled_beam() {
+            // A band reaching ν = 0 with Ω_x = Ω/x²: exp(−πΩu0²(1/x − 1)²) switches on
+            // at x ~ u0√Ω, for any ℓ; geometric panels towards x = 0 resolve it.
+            edges.extend((1..=GEOMETRIC_LEVELS).map(|k| 2f64.powi(-k).min(hi)));
         }
-        out
+        let nodes = composite(&sorted_unique(edges), NODES)
+            .into_iter()
+            .filter_map(|(x, w)| {
+                let weight = spectral.weight(x);
+                let omega = spectral.omega(x);
+                (weight > 0.0).then_some((PI * omega * (x - 1.0) * (x - 1.0), [w * weight * omega]))
+            })
+            .collect();
+        Self {
+            sum: ExpSum::new(nodes),
+        }
     }
 
     /// K(u0, u0) in sr at |u0|² = `u02`.
     pub(crate) fn value(&self, u02: f64) -> f64 {
-        self.x
-            .iter()
-            .zip(&self.w)
-            .zip(&self.omega)
-            .map(|((&x, &w), &omega)| w * (-PI * omega * u02 * (x - 1.0) * (x - 1.0)).exp())
-            .sum()
+        self.sum.eval(u02)[0]
     }
 }
