@@ -45,7 +45,7 @@ pub(crate) struct ExpSum<const M: usize> {
 impl<const M: usize> ExpSum<M> {
     /// Sorts the nodes (rate, weights) by rate and builds the prefix moments.
     pub(crate) fn new(mut nodes: Vec<(f64, [f64; M])>) -> Self {
-        nodes.sort_by(|a, b| a.0.total_cmp(&b.0));
+        nodes.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
         let mut moments = Vec::with_capacity(nodes.len());
         let mut current = [[0.0; M]; TERMS];
         let mut previous_q = 0.0;
@@ -53,12 +53,16 @@ impl<const M: usize> ExpSum<M> {
             // Rescale the prefix from (q_j/q_prev)^k to (q_j/q)^k; a zero rate leaves only
             // the k = 0 term meaningful, and evaluation never reads the others then.
             let ratio = if q > 0.0 { previous_q / q } else { 1.0 };
-            let mut power = 1.0;
-            for (term, inverse_factorial) in current.iter_mut().zip(INVERSE_FACTORIALS) {
+            let mut powers = [1.0; TERMS];
+            for k in 1..TERMS {
+                powers[k] = powers[k - 1] * ratio;
+            }
+            for ((term, power), inverse_factorial) in
+                current.iter_mut().zip(powers).zip(INVERSE_FACTORIALS)
+            {
                 for (t, wm) in term.iter_mut().zip(w) {
                     *t = *t * power + wm * inverse_factorial;
                 }
-                power *= ratio;
             }
             moments.push(current);
             previous_q = q;

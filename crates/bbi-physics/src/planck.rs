@@ -22,7 +22,7 @@ pub fn planck_derivative_ratio(x: f64, x0: f64) -> f64 {
 }
 
 /// [`planck_derivative_ratio`] at one x0 for many x: sinh(x0/2) is computed once, so a
-/// node costs one sinh.
+/// node costs one exponential.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct PlanckRatio {
     half_x0: f64,
@@ -39,7 +39,16 @@ impl PlanckRatio {
 
     /// x⁴ sinh²(x0/2) / sinh²(x0 x/2), dimensionless.
     pub(crate) fn at(&self, x: f64) -> f64 {
-        let ratio = self.sinh_half_x0 / (self.half_x0 * x).sinh();
+        let y = self.half_x0 * x;
+        // 1/sinh y = 2h/(1 − h²) with h = e^{−y}: one exponential, and 1 − h² ≥ 1/2
+        // carries no cancellation above y = ln 2 / 2; sinh itself below.
+        let inverse_sinh = if y > 0.35 {
+            let h = (-y).exp();
+            2.0 * h / (1.0 - h * h)
+        } else {
+            1.0 / y.sinh()
+        };
+        let ratio = self.sinh_half_x0 * inverse_sinh;
         x.powi(4) * ratio * ratio
     }
 
@@ -104,6 +113,32 @@ mod tests {
                 (numeric / exact - 1.0).abs() < 1e-8,
                 "x={x}: {numeric} {exact}"
             );
+        }
+    }
+
+    #[test]
+    fn one_exponential_form_equals_the_sinh_form() {
+        // Both branches of PlanckRatio::at against x⁴ sinh²(x0/2)/sinh²(x0x/2) written out.
+        for x0 in [1e-6_f64, 0.05, 0.6, 1.58, 4.4, 12.0, 60.0] {
+            let planck = PlanckRatio::new(x0);
+            for x in [1e-3_f64, 0.2, 0.58, 0.9, 1.0, 1.3, 2.5] {
+                let direct: f64 = x.powi(4) * ((0.5 * x0).sinh() / (0.5 * x0 * x).sinh()).powi(2);
+                let got = planck.at(x);
+                assert!(
+                    (got / direct - 1.0).abs() < 1e-14,
+                    "x0={x0} x={x}: {got} vs {direct}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn log_slope_is_the_derivative_of_the_log_ratio() {
+        let planck = PlanckRatio::new(12.0);
+        for x in [0.3, 1.0, 1.7] {
+            let h = 1e-6;
+            let numeric = (planck.at(x + h).ln() - planck.at(x - h).ln()) / (2.0 * h);
+            assert!((planck.log_slope(x) - numeric).abs() < 1e-7, "x={x}");
         }
     }
 

@@ -51,15 +51,17 @@ const MAX_ROWS_FOR_KINKS: usize = 40;
 /// Gaussian band with Ω_x = Ω/x²: J(x)J(x') = e^{−τ²/2σ²} e^{−(ρ−κ)²/2σ²}/(2πσ²), so
 /// nothing beyond τ = 9.5σ or |ρ − κ| = 9.5σ (e^{−45} ≈ 3·10⁻²⁰).
 const GAUSSIAN_REACH: f64 = 9.5;
-/// Gauss–Hermite nodes in ρ − κ for that product (see `RhoRules::gaussian_rho`).
-const NODES_HERMITE_RHO: usize = 10;
+/// Gauss–Hermite nodes in ρ − κ for that product (see `RhoRules::gaussian_rho`), and for
+/// one tilted by a strong Planck slope.
+const NODES_HERMITE_RHO: usize = 8;
+const NODES_HERMITE_RHO_TILTED: usize = 16;
 /// Wide bands cut at ν = 0 instead: Gauss–Legendre panels over the cut reach (3 × 16
 /// nodes integrate a Gaussian over ±9σ to 10⁻¹³).
 const PANELS_GAUSSIAN_RHO: usize = 3;
 const NODES_GAUSSIAN_RHO: usize = 16;
-/// A band without inner kinks (top-hat): one ρ-panel of a smooth integrand (Planck
-/// ratios and 1/ρ).
-const NODES_SMOOTH_RHO: usize = 12;
+/// A band without inner kinks (top-hat): ρ-panels of a smooth integrand (Planck ratios
+/// and 1/ρ), as many as a strong Planck slope needs.
+const NODES_SMOOTH_RHO: usize = 8;
 
 /// Spectral weight of the kernel at x: J_N(x) × [∂_T B ratio for β̃^T], and Ω_x.
 pub(crate) struct Spectral<'a> {
@@ -298,6 +300,7 @@ struct RhoRules<'a> {
     /// Kinks of the band inside its support (table rows).
     rows: Vec<f64>,
     hermite: Cow<'static, [(f64, f64)]>,
+    hermite_tilted: Cow<'static, [(f64, f64)]>,
     panel: Cow<'static, [(f64, f64)]>,
 }
 
@@ -313,6 +316,7 @@ impl<'a> RhoRules<'a> {
             support: (lo, hi),
             rows: rows.into_iter().filter(|&k| k > lo && k < hi).collect(),
             hermite: gauss_hermite(NODES_HERMITE_RHO),
+            hermite_tilted: gauss_hermite(NODES_HERMITE_RHO_TILTED),
             panel: gauss_legendre(nodes),
         }
     }
@@ -331,7 +335,12 @@ impl<'a> RhoRules<'a> {
             .rows
             .iter()
             .flat_map(|&k| [2.0 * k / (kappa + tau), 2.0 * k / (kappa - tau)]);
-        let mut edges = vec![a, b];
+        // A strong Planck slope λ makes the integrand ~e^{λρ}: panels with |λ|·half-width
+        // ≤ 2 keep the rule at 10⁻¹³.
+        let mid = 0.5 * (a + b);
+        let tilt = 0.5 * (kappa + tau) * spectral.log_slope(0.5 * mid * (kappa + tau))
+            + 0.5 * (kappa - tau) * spectral.log_slope(0.5 * mid * (kappa - tau));
+        let mut edges = uniform_edges(a, b, (0.25 * tilt.abs() * (b - a)).ceil() as usize);
         edges.extend(kinks.filter(|&r| r > a && r < b));
         let edges = sorted_unique(edges);
         Some(self.panels_rho(tau, kappa, &edges, |x, xp, _| {
@@ -343,8 +352,9 @@ impl<'a> RhoRules<'a> {
     /// in δ = √2σt unless the band is cut at ν = 0 (the support's other ends are beyond
     /// e^{−36}) where the Gaussian, tilted by the rest of the integrand, still has mass:
     /// with λ = d ln[R(x)R(x')/ρ]/dρ at ρ = κ the product peaks near κ + λσ², and Hermite
-    /// needs that 8.5σ above ρ = 0 and a mild tilt, |λ|√2σ ≤ 4 (e^{λδ} is then exact to
-    /// ~10⁻¹³ with 10 nodes). Gauss–Legendre panels over the cut range otherwise.
+    /// needs that 8.5σ above ρ = 0. The tilt e^{λδ} = e^{at}, a = |λ|√2σ, sets the rule:
+    /// 8 nodes integrate it to 10⁻¹³ up to a = 0.75, 16 nodes up to a = 2.5 (the default
+    /// study's points have a ≤ 0.4). Gauss–Legendre panels over the cut range otherwise.
     fn gaussian_rho(
         &self,
         tau: f64,
@@ -358,11 +368,17 @@ impl<'a> RhoRules<'a> {
         let tilt = 0.5 * (kappa + tau) * spectral.log_slope(xa)
             + 0.5 * (kappa - tau) * spectral.log_slope(xb)
             - 1.0 / kappa;
-        let mild = tilt.abs() * SQRT_2 * sigma <= 4.0;
-        if mild && (self.support.0 > 0.0 || kappa + tilt * sigma * sigma >= 8.5 * sigma) {
+        let a_tilt = tilt.abs() * SQRT_2 * sigma;
+        let rule = if a_tilt <= 0.75 {
+            Some(&self.hermite)
+        } else {
+            (a_tilt <= 2.5).then_some(&self.hermite_tilted)
+        };
+        let clear = self.support.0 > 0.0 || kappa + tilt * sigma * sigma >= 8.5 * sigma;
+        if let (Some(rule), true) = (rule, clear) {
             let scale = SQRT_2 * sigma;
             let mut sums = [0.0; 2];
-            for &(t, wt) in self.hermite.iter() {
+            for &(t, wt) in rule.iter() {
                 let delta = scale * t;
                 let rho = kappa + delta;
                 let (x, xp) = (0.5 * rho * (kappa + tau), 0.5 * rho * (kappa - tau));
@@ -460,6 +476,17 @@ impl CentreNodes {
             // A band reaching ν = 0 with Ω_x = Ω/x²: exp(−πΩu0²(1/x − 1)²) switches on
             // at x ~ u0√Ω, for any ℓ; geometric panels towards x = 0 resolve it.
             edges.extend((1..=GEOMETRIC_LEVELS).map(|k| 2f64.powi(-k).min(hi)));
+        }
+        if let Some(sigma) = band.sigma_x() {
+            // A Planck slope λ moves a Gaussian band's weight to x ≈ 1 + λσ², where the
+            // geometric panels are coarse: there, panels of at most 2σ.
+            if spectral.log_slope(1.0).abs() * sigma > 0.5 {
+                edges.extend(uniform_edges(
+                    lo,
+                    hi,
+                    ((hi - lo) / (2.0 * sigma)).ceil() as usize,
+                ));
+            }
         }
         let nodes = composite(&sorted_unique(edges), NODES)
             .into_iter()

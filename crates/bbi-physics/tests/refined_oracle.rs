@@ -369,8 +369,8 @@ fn oracle_window(case: &Case, ell: f64, omega_s: f64, quad: &Adaptive) -> (f64, 
 
 /// Configurations spanning bandwidth 1–60%, both shapes, ν0 30–250 GHz, FWHM 5–30°,
 /// T 1–10 K, beam scaling on and off: every (bandwidth, shape, scaling) with two of the
-/// (ν0, FWHM, T) triples, cycled so that every value meets every other; and an asymmetric
-/// table at three of them.
+/// (ν0, FWHM, T) triples, cycled so that every (shape, scaling) meets every triple; and an
+/// asymmetric table at three triples.
 fn cases() -> Vec<Case> {
     const TABLE: &[(f64, f64)] = &[
         (78.0 / 90.0, 0.0),
@@ -389,8 +389,12 @@ fn cases() -> Vec<Case> {
         (150.0, 15.0, 10.0),
     ];
     let mut out = Vec::new();
-    let mut k = 0;
-    for bandwidth in [0.01, 0.03, 0.1, 0.2, 0.3, 0.38, 0.45, 0.6] {
+    for (i, bandwidth) in [0.01, 0.03, 0.1, 0.2, 0.3, 0.38, 0.45, 0.6]
+        .into_iter()
+        .enumerate()
+    {
+        // Shifted by 3 per bandwidth: each (shape, scaling) meets every triple.
+        let mut k = 3 * i;
         for shape in [Shape::Gaussian, Shape::TopHat] {
             for scaling in [false, true] {
                 for _ in 0..2 {
