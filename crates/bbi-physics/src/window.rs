@@ -59,6 +59,8 @@ const NODES_HERMITE_RHO_TILTED: usize = 16;
 /// nodes integrate a Gaussian over ±9σ to 10⁻¹³).
 const PANELS_GAUSSIAN_RHO: usize = 3;
 const NODES_GAUSSIAN_RHO: usize = 16;
+/// Cap on the ρ-panels a Planck slope asks for.
+const MAX_TILT_PANELS: f64 = 64.0;
 /// A band without inner kinks (top-hat): ρ-panels of a smooth integrand (Planck ratios
 /// and 1/ρ), as many as a strong Planck slope needs.
 const NODES_SMOOTH_RHO: usize = 8;
@@ -340,7 +342,10 @@ impl<'a> RhoRules<'a> {
         let mid = 0.5 * (a + b);
         let tilt = 0.5 * (kappa + tau) * spectral.log_slope(0.5 * mid * (kappa + tau))
             + 0.5 * (kappa - tau) * spectral.log_slope(0.5 * mid * (kappa - tau));
-        let mut edges = uniform_edges(a, b, (0.25 * tilt.abs() * (b - a)).ceil() as usize);
+        // (At most MAX_TILT_PANELS: absurd temperatures must still end, in a non-finite
+        // result that the caller refuses.)
+        let panels = (0.25 * tilt.abs() * (b - a)).ceil().min(MAX_TILT_PANELS);
+        let mut edges = uniform_edges(a, b, panels as usize);
         edges.extend(kinks.filter(|&r| r > a && r < b));
         let edges = sorted_unique(edges);
         Some(self.panels_rho(tau, kappa, &edges, |x, xp, _| {
