@@ -263,12 +263,14 @@ fn polar_nodes(instrument: &Instrument, spectral: &Spectral) -> Vec<WindowNode> 
         .sigma_x()
         .map_or(corner, |sigma| (GAUSSIAN_REACH * sigma).min(corner));
     let mut edges = vec![0.0];
-    edges.extend((0..=GEOMETRIC_LEVELS).map(|k| tau_max * 2f64.powi(-k)));
-    if let Some(sigma) = band.sigma_x() {
-        // The outer geometric panels outgrow the band's e^{−τ²/2σ²}: keep them within
-        // 1.5σ (8 nodes then hold the centroid to ~10⁻¹² of ℓ).
-        let panels = (tau_max / (1.5 * sigma)).ceil() as usize;
-        edges.extend(uniform_edges(0.0, tau_max, panels));
+    for k in 0..GEOMETRIC_LEVELS {
+        let (a, b) = (tau_max * 2f64.powi(-k - 1), tau_max * 2f64.powi(-k));
+        // The outer geometric panels outgrow the band's e^{−τ²/2σ²}: split them to at
+        // most 1.5σ (8 nodes then hold the centroid to ~10⁻¹² of ℓ).
+        let split = band
+            .sigma_x()
+            .map_or(1.0, |sigma| ((b - a) / (1.5 * sigma)).ceil());
+        edges.extend(uniform_edges(a, b, split as usize));
     }
     if rows.len() <= MAX_ROWS_FOR_KINKS {
         // Two row lines x = x_k, x' = x_l meet at τ = (x_l − x_k)/√(x_k² + x_l²).
