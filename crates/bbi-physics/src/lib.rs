@@ -35,6 +35,7 @@
 mod bandpass;
 mod beam;
 mod error;
+mod expsum;
 mod fisher;
 mod kernels;
 mod phase;
