@@ -2,7 +2,7 @@
 //! limits and a cost estimate checked before any allocation, no NaN is ever printed or
 //! written as a result, one writer per results folder, and output errors are not lost.
 //! The property test feeds awkward values to every numeric parameter of `bbi eval`,
-//! `bbi mc` and a sweep spec, with a time and a memory bound.
+//! `bbi mc`, `bbi exact` and a sweep spec, with a time and a memory bound.
 
 use std::fmt::Write as _;
 use std::path::Path;
@@ -421,6 +421,36 @@ fn every_numeric_flag_gives_finite_output_or_a_one_line_refusal() {
             finite_or_refused(&args);
         }
     }
+    exact_flags_give_finite_output_or_a_one_line_refusal(&mc_flags);
+}
+
+/// `bbi exact` takes the instrument flags of `bbi mc` (not `--n-maps`) and its own
+/// sensitivity model.
+fn exact_flags_give_finite_output_or_a_one_line_refusal(mc_flags: &[&str]) {
+    let sensitivity = [
+        "--net-bi-20-uk-sqrt-s",
+        "--observing-time-s",
+        "--net-hi-uk-sqrt-s",
+        "--imager-fwhm-deg",
+    ];
+    let flags = mc_flags
+        .iter()
+        .filter(|f| **f != "--n-maps")
+        .chain(&sensitivity);
+    for (k, flag) in (200..).zip(flags) {
+        for value in values_for(k) {
+            let mut args = vec!["exact", "--format", "json", flag, &value];
+            if *flag != "--n-horns" {
+                args.extend(["--n-horns", "4"]);
+            }
+            match *flag {
+                "--net-uk-sqrt-s" => args.extend(["--sample-time-s", "1"]),
+                "--sample-time-s" => args.extend(["--net-uk-sqrt-s", "300"]),
+                _ => {}
+            }
+            finite_or_refused(&args);
+        }
+    }
 }
 
 #[test]
@@ -442,7 +472,7 @@ fn every_numeric_spec_parameter_gives_finite_tables_or_a_refusal() {
             }
             let spec = dir.join(format!("{param}.toml"));
             let text_of_spec = format!(
-                "name = \"p\"\nstages = [\"analytic\", \"mc\"]\nell = [50, 150]\n[fixed]\n{fixed}"
+                "name = \"p\"\nstages = [\"analytic\", \"exact\", \"mc\"]\nell = [50, 150]\n[fixed]\n{fixed}"
             );
             std::fs::write(&spec, text_of_spec).unwrap();
             let out_dir = dir.join(format!("out-{param}-{value}"));
@@ -471,20 +501,22 @@ fn every_numeric_spec_parameter_gives_finite_tables_or_a_refusal() {
 /// Whether the ell table of a results folder holds only finite numbers (read through
 /// `bbi eval`-independent means: the failure list is empty and every point is ok).
 fn tables_are_finite(out_dir: &Path) -> bool {
-    let reader = parquet::file::reader::SerializedFileReader::new(
-        std::fs::File::open(out_dir.join("ell.parquet")).unwrap(),
-    )
-    .unwrap();
-    parquet::file::reader::FileReader::get_row_iter(&reader, None)
-        .unwrap()
-        .all(|row| {
-            row.unwrap()
-                .get_column_iter()
-                .all(|(_, field)| match field {
-                    parquet::record::Field::Double(x) => x.is_finite(),
-                    _ => true,
-                })
-        })
+    ["ell", "exact_spectra", "mc_spectra"].iter().all(|table| {
+        let reader = parquet::file::reader::SerializedFileReader::new(
+            std::fs::File::open(out_dir.join(format!("{table}.parquet"))).unwrap(),
+        )
+        .unwrap();
+        parquet::file::reader::FileReader::get_row_iter(&reader, None)
+            .unwrap()
+            .all(|row| {
+                row.unwrap()
+                    .get_column_iter()
+                    .all(|(_, field)| match field {
+                        parquet::record::Field::Double(x) => x.is_finite(),
+                        _ => true,
+                    })
+            })
+    })
 }
 
 #[test]
