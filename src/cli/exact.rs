@@ -105,11 +105,7 @@ fn json(config: &McConfig, echo: Echo, result: &ExactResult) -> anyhow::Result<S
         .collect();
     object.insert("elapsed_s".into(), result.summary.elapsed_s.into());
     object.insert("reconstruction".into(), reconstruction_name(config).into());
-    let echo: Map<String, Value> = echo
-        .into_iter()
-        .map(|(name, value)| (name.to_owned(), value))
-        .collect();
-    object.insert("config".into(), Value::Object(echo));
+    object.insert("config".into(), super::mc::echo_object(echo));
     let bins: Vec<Value> = result
         .bins
         .iter()

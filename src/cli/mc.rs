@@ -7,7 +7,7 @@ use anyhow::Context as _;
 use bbi_results::schema::{McScalar, col};
 use bbi_results::{P, Value as Param};
 use bbi_sim::{McConfig, McResult};
-use serde_json::{Map, Value};
+use serde_json::Value;
 
 use super::args::Format;
 use super::instrument::{
@@ -108,11 +108,7 @@ fn json(config: &McConfig, echo: Echo, result: &McResult, spectra: bool) -> anyh
     let mut value = serde_json::to_value(&result.summary).context("serializing the summary")?;
     let object = value.as_object_mut().context("summary is a JSON object")?;
     object.insert("reconstruction".into(), reconstruction_name(config).into());
-    let echo: Map<String, Value> = echo
-        .into_iter()
-        .map(|(name, value)| (name.to_owned(), value))
-        .collect();
-    object.insert("config".into(), Value::Object(echo));
+    object.insert("config".into(), echo_object(echo));
     if spectra {
         object.insert(
             "spectra".into(),
@@ -188,6 +184,15 @@ pub(super) fn echo_lines(echo: &[(&'static str, Value)]) -> String {
         let _ = writeln!(out, "# {name:<19} {value}");
     }
     out
+}
+
+/// The echoed configuration as a JSON object.
+pub(super) fn echo_object(echo: Echo) -> Value {
+    Value::Object(
+        echo.into_iter()
+            .map(|(name, value)| (name.to_owned(), value))
+            .collect(),
+    )
 }
 
 /// Appends the echoed configuration to CSV names and values.

@@ -363,7 +363,11 @@ fn exact_column(pts: &[Pt], exact: bool, name: &str, count: bool) -> Column {
         .iter()
         .map(|p| (exact && p.has_exact() && p.ok()).then(|| p.exact_scalar(name)))
         .collect();
-    let name = PlSmallStr::from(name);
+    nullable_column(PlSmallStr::from(name), values, count)
+}
+
+/// A nullable numeric column: Int64 for a count, Float64 otherwise.
+fn nullable_column(name: PlSmallStr, values: Vec<Option<f64>>, count: bool) -> Column {
     if count {
         Column::new(
             name,
@@ -394,17 +398,7 @@ fn points_df(pts: &[Pt], tables: Tables) -> DataFrame {
                     (*scalar == McScalar::Leakage && p.has_mc() && p.ok()).then(|| p.leakage())
                 })
                 .collect();
-            if scalar.is_count() {
-                Column::new(
-                    name,
-                    values
-                        .iter()
-                        .map(|v| v.map(|x| x as i64))
-                        .collect::<Vec<_>>(),
-                )
-            } else {
-                Column::new(name, values)
-            }
+            nullable_column(name, values, scalar.is_count())
         } else if let Some(q) = EXACT_SCALARS.iter().find(|q| q.column == c.name) {
             exact_column(pts, tables.exact, q.column, q.count)
         } else {
