@@ -217,7 +217,6 @@ fn failed_values(spec: &Spec, failures: &[(u64, String)], limit: usize) -> Strin
 fn dry_run(spec: &Spec, shard: Option<Shard>, threads: usize) -> String {
     let e = estimate(spec, shard);
     let grid = Grid::new(spec);
-    let ids = grid.ids(shard);
     let mut lines = vec![
         format!(
             "sweep {}: {} points{} ({} dimensions), stages {}",
@@ -248,7 +247,7 @@ fn dry_run(spec: &Spec, shard: Option<Shard>, threads: usize) -> String {
         format!("spec hash: {}", spec.hash()),
         "first rows:".to_owned(),
     ];
-    for &id in ids.iter().take(5) {
+    for id in grid.id_iter(shard).take(5) {
         let p = grid.point(id);
         lines.push(format!(
             "  point {id}: {} seed={}",
@@ -256,8 +255,8 @@ fn dry_run(spec: &Spec, shard: Option<Shard>, threads: usize) -> String {
             p.seed
         ));
     }
-    if ids.len() > 5 {
-        lines.push(format!("  ... {} more", ids.len() - 5));
+    if e.n_points > 5 {
+        lines.push(format!("  ... {} more", e.n_points - 5));
     }
     lines.join("\n") + "\n"
 }

@@ -3,6 +3,7 @@
 use std::ops::Deref;
 
 use bbi_results::{Filter, PARAMS, ParamSet, Shard, Spec, Value, param_index};
+use rayon::prelude::*;
 use sha2::{Digest, Sha256};
 
 /// One point of the grid.
@@ -27,11 +28,16 @@ impl Deref for Point {
 impl Point {
     /// Whether the point passes a `where` filter.
     pub fn matches(&self, filter: &Filter) -> bool {
-        let values = self.params.values();
-        filter.iter().all(|(name, wanted)| {
-            param_index(name).is_some_and(|i| wanted.iter().any(|w| w.matches(&values[i])))
-        })
+        matches(&self.params, filter)
     }
+}
+
+/// Whether parameter values pass a `where` filter.
+pub fn matches(params: &ParamSet, filter: &Filter) -> bool {
+    let values = params.values();
+    filter.iter().all(|(name, wanted)| {
+        param_index(name).is_some_and(|i| wanted.iter().any(|w| w.matches(&values[i])))
+    })
 }
 
 /// The expanded grid of a spec; points are generated on demand.
@@ -88,6 +94,17 @@ impl Grid {
 
     /// Point `id` (< [`Grid::len`]): the last dimension varies fastest.
     pub fn point(&self, id: u64) -> Point {
+        let params = self.params(id);
+        Point {
+            id,
+            seed: point_seed(self.seed, params.values()),
+            params,
+        }
+    }
+
+    /// The parameter values of point `id`, without its seed (hashing the values is most
+    /// of the cost of a point: sizing and validating a grid need no seed).
+    pub fn params(&self, id: u64) -> ParamSet {
         let mut values = self.base.clone();
         let mut rest = id;
         for (idx, rows) in self.dims.iter().rev() {
@@ -98,19 +115,24 @@ impl Grid {
                 values[*i] = v.clone();
             }
         }
-        let seed = point_seed(self.seed, &values);
-        Point {
-            id,
-            seed,
-            params: ParamSet::from_values(values),
-        }
+        ParamSet::from_values(values)
     }
 
     /// Ids of the points of `shard` (all points when `None`).
     pub fn ids(&self, shard: Option<Shard>) -> Vec<u64> {
+        self.id_iter(shard).collect()
+    }
+
+    /// The same ids, in order, without collecting them (a grid may hold 10⁸ points).
+    pub fn id_iter(&self, shard: Option<Shard>) -> impl Iterator<Item = u64> + use<> {
+        (0..self.n_points).filter(move |id| shard.is_none_or(|s| s.contains(*id)))
+    }
+
+    /// The same ids as a parallel iterator.
+    pub fn par_ids(&self, shard: Option<Shard>) -> impl ParallelIterator<Item = u64> + use<> {
         (0..self.n_points)
-            .filter(|id| shard.is_none_or(|s| s.contains(*id)))
-            .collect()
+            .into_par_iter()
+            .filter(move |id| shard.is_none_or(|s| s.contains(*id)))
     }
 }
 

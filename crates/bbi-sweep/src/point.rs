@@ -4,10 +4,10 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::Instant;
 
 use bbi_physics::{PhysicsError, ell_records, kernel_profiles};
-use bbi_results::{P, Spec};
+use bbi_results::{P, ParamSet, Spec};
 use bbi_sim::{McConfig, Sensitivity, instrument, kernel_model};
 
-use crate::grid::Point;
+use crate::grid::{Point, matches};
 use crate::store::PointOutcome;
 
 /// The stages a point gets beyond the analytic one.
@@ -22,14 +22,14 @@ pub(crate) struct Wants {
 }
 
 /// Whether a point gets kernel profiles / the MC stage / the exact stage under `spec`.
-pub(crate) fn wants(spec: &Spec, p: &Point) -> Wants {
+pub(crate) fn wants(spec: &Spec, p: &ParamSet) -> Wants {
     let kernels = spec.runs_analytic()
         && spec
             .kernels
             .as_ref()
-            .is_some_and(|k| !k.ell0.is_empty() && p.matches(&k.filter));
+            .is_some_and(|k| !k.ell0.is_empty() && matches(p, &k.filter));
     let on = |filters: &[bbi_results::Filter]| {
-        filters.is_empty() || filters.iter().any(|f| p.matches(f))
+        filters.is_empty() || filters.iter().any(|f| matches(p, f))
     };
     Wants {
         kernels,

@@ -13,14 +13,14 @@ use rayon::prelude::*;
 
 use bbi_results::schema::Table;
 use bbi_results::{
-    KernelKind, MANIFEST, Manifest, P, PARAMS, Provenance, ResultsDir, RunRecord, Shard, Spec,
-    SpecError, SpecErrors, host_name, rfc3339_utc, shell_join,
+    KernelKind, MANIFEST, Manifest, P, PARAMS, ParamSet, Provenance, ResultsDir, RunRecord, Shard,
+    Spec, SpecError, SpecErrors, host_name, rfc3339_utc, shell_join,
 };
 use bbi_sim::{McConfig, instrument};
 
 use crate::arrow::ArrowSchema as _;
 use crate::error::SweepError;
-use crate::grid::{Grid, Point};
+use crate::grid::Grid;
 use crate::point::{Wants, evaluate, wants};
 use crate::store::{
     TableBatches, batches, failures, point_ids, read_parts, read_table, remove_parts, write_part,
@@ -116,20 +116,26 @@ pub struct Estimate {
     pub max_point_bytes: f64,
 }
 
+/// The configuration of a point's parameters for sizing and validation, which do not
+/// depend on the seed (so the point's seed need not be hashed).
+fn unseeded_config(p: &ParamSet) -> Result<McConfig, bbi_sim::SimError> {
+    McConfig::from_params(p, 0).map_err(bbi_sim::SimError::from)
+}
+
 /// The Monte-Carlo cost model of a point (see [`McConfig::cost`]); zero when the point's
 /// configuration is invalid (validation reports it).
-fn mc_cost(p: &Point) -> bbi_sim::Cost {
-    McConfig::from_params(p, p.seed).map_or_else(|_| bbi_sim::Cost::default(), |c| c.cost())
+fn mc_cost(p: &ParamSet) -> bbi_sim::Cost {
+    unseeded_config(p).map_or_else(|_| bbi_sim::Cost::default(), |c| c.cost())
 }
 
 /// The exact stage's cost model of a point (see [`McConfig::exact_cost`]).
-fn exact_cost(p: &Point) -> bbi_sim::Cost {
-    McConfig::from_params(p, p.seed).map_or_else(|_| bbi_sim::Cost::default(), |c| c.exact_cost())
+fn exact_cost(p: &ParamSet) -> bbi_sim::Cost {
+    unseeded_config(p).map_or_else(|_| bbi_sim::Cost::default(), |c| c.exact_cost())
 }
 
 /// The core-seconds of the MC and exact stages a point gets, and the larger of their
 /// peak memories in bytes.
-fn stage_cost(want: Wants, p: &Point) -> (f64, f64) {
+fn stage_cost(want: Wants, p: &ParamSet) -> (f64, f64) {
     let none = bbi_sim::Cost::default;
     let mc = if want.mc { mc_cost(p) } else { none() };
     let exact = if want.exact { exact_cost(p) } else { none() };
@@ -139,7 +145,7 @@ fn stage_cost(want: Wants, p: &Point) -> (f64, f64) {
     )
 }
 
-fn analytic_cost_s(spec: &Spec, p: &Point, kernels: bool) -> f64 {
+fn analytic_cost_s(spec: &Spec, p: &ParamSet, kernels: bool) -> f64 {
     let per_row = match p.choice(P::KernelModel) {
         KernelKind::Refined => 2e-5,
         KernelKind::Approximate => 3e-7,
@@ -154,10 +160,8 @@ fn analytic_cost_s(spec: &Spec, p: &Point, kernels: bool) -> f64 {
     5e-6 + spec.ell.len() as f64 * per_row + kernel_rows * 2e-6
 }
 
-/// Size and estimated cost of the points of `shard`.
-pub fn estimate(spec: &Spec, shard: Option<Shard>) -> Estimate {
-    let grid = Grid::new(spec);
-    let mut e = Estimate {
+impl Estimate {
+    const ZERO: Self = Self {
         n_points: 0,
         n_mc_points: 0,
         n_exact_points: 0,
@@ -166,40 +170,66 @@ pub fn estimate(spec: &Spec, shard: Option<Shard>) -> Estimate {
         core_seconds: 0.0,
         max_point_bytes: 0.0,
     };
-    for id in grid.ids(shard) {
-        let p = grid.point(id);
-        let want = wants(spec, &p);
-        e.n_points += 1;
+
+    /// The estimate of one point.
+    fn of_point(spec: &Spec, p: &ParamSet) -> Self {
+        let want = wants(spec, p);
+        let mut e = Self {
+            n_points: 1,
+            ..Self::ZERO
+        };
         if spec.runs_analytic() {
-            e.n_ell_rows += spec.ell.len() as u64;
-            e.core_seconds += analytic_cost_s(spec, &p, want.kernels);
+            e.n_ell_rows = spec.ell.len() as u64;
+            e.core_seconds = analytic_cost_s(spec, p, want.kernels);
         }
         if want.kernels
             && let Some(k) = &spec.kernels
         {
-            e.n_kernel_rows += (k.ell0.len() * k.n_points * 3) as u64;
+            e.n_kernel_rows = (k.ell0.len() * k.n_points * 3) as u64;
         }
         for (run, cost, count) in [
             (
                 want.mc,
-                mc_cost as fn(&Point) -> bbi_sim::Cost,
+                mc_cost as fn(&ParamSet) -> bbi_sim::Cost,
                 &mut e.n_mc_points,
             ),
             (want.exact, exact_cost, &mut e.n_exact_points),
         ] {
             if run {
-                let cost = cost(&p);
-                *count += 1;
+                let cost = cost(p);
+                *count = 1;
                 e.core_seconds += cost.core_seconds;
                 e.max_point_bytes = e.max_point_bytes.max(cost.bytes);
             }
         }
+        e
     }
-    e
+
+    /// Two disjoint sets of points together.
+    fn and(self, other: Self) -> Self {
+        Self {
+            n_points: self.n_points + other.n_points,
+            n_mc_points: self.n_mc_points + other.n_mc_points,
+            n_exact_points: self.n_exact_points + other.n_exact_points,
+            n_ell_rows: self.n_ell_rows + other.n_ell_rows,
+            n_kernel_rows: self.n_kernel_rows + other.n_kernel_rows,
+            core_seconds: self.core_seconds + other.core_seconds,
+            max_point_bytes: self.max_point_bytes.max(other.max_point_bytes),
+        }
+    }
+}
+
+/// Size and estimated cost of the points of `shard` (in parallel: the counts are exact,
+/// the CPU time an estimate).
+pub fn estimate(spec: &Spec, shard: Option<Shard>) -> Estimate {
+    let grid = Grid::new(spec);
+    grid.par_ids(shard)
+        .map(|id| Estimate::of_point(spec, &grid.params(id)))
+        .reduce(|| Estimate::ZERO, Estimate::and)
 }
 
 /// The parameters that vary between points, as `name=value` pairs.
-pub fn describe(spec: &Spec, p: &Point) -> String {
+pub fn describe(spec: &Spec, p: &ParamSet) -> String {
     PARAMS
         .iter()
         .enumerate()
@@ -215,10 +245,9 @@ pub fn validate_points(spec: &Spec, shard: Option<Shard>) -> Result<(), SpecErro
     const MAX_ERRORS: usize = 20;
     let grid = Grid::new(spec);
     let found: Vec<(u64, &str, String)> = grid
-        .ids(shard)
-        .into_par_iter()
+        .par_ids(shard)
         .flat_map_iter(|id| {
-            let p = grid.point(id);
+            let p = grid.params(id);
             let want = wants(spec, &p);
             let mut found: Vec<(u64, &str, String)> = Vec::new();
             if spec.runs_analytic()
@@ -232,17 +261,15 @@ pub fn validate_points(spec: &Spec, shard: Option<Shard>) -> Result<(), SpecErro
                 found.push((id, param, e.to_string()));
             }
             if want.mc || want.exact {
-                let checked = McConfig::from_params(&p, p.seed)
-                    .map_err(bbi_sim::SimError::from)
-                    .and_then(|c| {
-                        if want.mc {
-                            c.validate()?;
-                        }
-                        if want.exact {
-                            c.validate_exact()?;
-                        }
-                        Ok(())
-                    });
+                let checked = unseeded_config(&p).and_then(|c| {
+                    if want.mc {
+                        c.validate()?;
+                    }
+                    if want.exact {
+                        c.validate_exact()?;
+                    }
+                    Ok(())
+                });
                 if let Err(e) = checked {
                     found.push((id, e.parameter().unwrap_or(""), e.to_string()));
                 }
@@ -289,7 +316,7 @@ fn chunks(spec: &Spec, grid: &Grid, ids: &[u64]) -> Vec<Vec<u64>> {
     let mut cur = Vec::new();
     let mut cost = 0.0;
     for &id in ids {
-        let p = grid.point(id);
+        let p = grid.params(id);
         let want = wants(spec, &p);
         cost += analytic_cost_s(spec, &p, want.kernels) + stage_cost(want, &p).0;
         cur.push(id);
@@ -312,7 +339,7 @@ fn peak_point_bytes(spec: &Spec, grid: &Grid, ids: &[u64]) -> (f64, usize) {
     }
     ids.par_iter()
         .map(|&id| {
-            let p = grid.point(id);
+            let p = grid.params(id);
             let want = wants(spec, &p);
             (stage_cost(want, &p).1, usize::from(want.mc || want.exact))
         })
