@@ -11,8 +11,8 @@ use anyhow::Context;
 use bbi_results::{Provenance, ResultsDir, Shard, Spec};
 use bbi_sim::{human_bytes, human_seconds};
 use bbi_sweep::{
-    Grid, Invocation, Observer, RunOptions, SweepError, describe, estimate, failure_report,
-    load_spec, run_sweep, validate_points,
+    Grid, Invocation, Observer, RunOptions, SweepError, check_memory, describe, estimate,
+    failure_report, load_spec, run_sweep, validate_points,
 };
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
@@ -199,7 +199,7 @@ fn failed_values(spec: &Spec, failures: &[(u64, String)], limit: usize) -> Strin
     let mut lines: Vec<String> = failures
         .iter()
         .take(limit)
-        .map(|(id, _)| match describe(spec, &grid.point(*id)) {
+        .map(|(id, _)| match describe(spec, &grid.params(*id)) {
             swept if swept.is_empty() => format!("  point {id}: the spec's fixed values"),
             swept => format!("  point {id}: {swept}"),
         })
@@ -271,8 +271,13 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         b.build().context("starting the thread pool")?
     };
     if args.dry_run {
-        validate_points(&spec, args.shard).map_err(|e| UsageError(e.to_string()))?;
-        say(&dry_run(&spec, args.shard, pool.current_num_threads()))?;
+        // On the pool of --threads, refusing what the real run would refuse.
+        let report = pool.install(|| -> anyhow::Result<String> {
+            validate_points(&spec, args.shard).map_err(|e| UsageError(e.to_string()))?;
+            check_memory(&spec, args.shard).map_err(|e| UsageError(e.to_string()))?;
+            Ok(dry_run(&spec, args.shard, pool.current_num_threads()))
+        })?;
+        say(&report)?;
         return Ok(ExitCode::SUCCESS);
     }
     let out = args

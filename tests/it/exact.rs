@@ -85,6 +85,8 @@ fn achromatic_shifters_reconstruct_exactly() {
 fn bad_input_is_refused_before_any_work() {
     for (args, flag) in [
         (&["--n-horns", "10000"][..], "--n-horns"),
+        // 14 GiB of weights on 8191 phase differences: blamed on what drives it.
+        (&["--n-horns", "64", "--n-phases", "4096"][..], "--n-phases"),
         (
             &["--net-bi-20-uk-sqrt-s", "-1"][..],
             "--net-bi-20-uk-sqrt-s",

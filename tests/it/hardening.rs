@@ -162,8 +162,9 @@ fn dry_run_reports_time_and_memory_in_units() {
     assert!(said.contains(" KiB") || said.contains(" MiB"), "{said}");
 }
 
-/// Each point fits (4 GiB of samples), eight at once do not: the run is refused before
-/// anything is written, naming a thread count that fits.
+/// Each point fits (just over 4 GiB of samples: 5 fit in 24 GiB, not 6), eight at once
+/// do not: the run and its dry run are refused before anything is written, naming a
+/// thread count that fits.
 #[test]
 fn threads_times_the_largest_point_must_fit() {
     let dir = scratch("threads-memory");
@@ -185,8 +186,24 @@ fn threads_times_the_largest_point_must_fit() {
     ];
     let (out, _) = bounded(&args, Duration::from_secs(60));
     let err = refused(&out, &args, "--threads 8");
+    assert!(err.contains("8 points at once"), "{err}");
     assert!(err.contains("use --threads 5 or fewer"), "{err}");
     assert!(!out_dir.exists(), "nothing is written");
+    let dry = [&args[..], &["--dry-run"]].concat();
+    let (out, _) = bounded(&dry, Duration::from_secs(60));
+    refused(&out, &dry, "--threads 8");
+    // Six of those points on eight threads: six at once, still too many.
+    let six = dir.join("six.toml");
+    std::fs::write(
+        &six,
+        "name = \"six\"\nstages = [\"mc\"]\n[fixed]\nn_maps = 200000\n\
+         [axes]\nfwhm_deg = [10, 11, 12, 13, 14, 15]\n",
+    )
+    .unwrap();
+    let six_args = [&["sweep", path_str(&six)][..], &args[2..]].concat();
+    let (out, _) = bounded(&six_args, Duration::from_secs(60));
+    let err = refused(&out, &six_args, "--threads 8: 6 points at once");
+    assert!(err.contains("use --threads 5 or fewer"), "{err}");
 }
 
 #[test]

@@ -114,13 +114,45 @@ impl McConfig {
     /// [`Self::validate_cost`] for an exact evaluation.
     pub(crate) fn validate_exact_cost(&self) -> Result<(), SimError> {
         let cost = self.exact_cost();
-        check_cost(&cost, || {
-            let what = format!(
-                "the exact operator of {:.3e} unknowns (n_horns = {})",
-                cost.n_unknowns, self.n_horns
+        check_cost(&cost, || self.exact_cost_driver())
+    }
+
+    /// The parameter behind the largest memory term of an exact evaluation: the shared
+    /// setup (as for the MC), the weights on the band integrals (n_phases), on the node
+    /// visibilities (n_freq) or the kernel samples (uv_step).
+    fn exact_cost_driver(&self) -> (&'static str, String) {
+        let setup = Self {
+            n_maps: 0,
+            ..self.clone()
+        }
+        .cost();
+        let side = self.side() as f64;
+        let n_classes = ((2.0 * side - 1.0).powi(2) - 1.0) / 2.0;
+        let rows = 6.0 * n_classes;
+        let terms = [
+            (setup.bytes, None),
+            (
+                8.0 * rows * 3.0 * (n_classes + 1.0) * (2.0 * self.n_phases as f64 - 1.0),
+                Some(("n_phases", "phase differences")),
+            ),
+            (
+                48.0 * rows * (n_classes + 1.0) * self.n_freq as f64,
+                Some(("n_freq", "frequency nodes")),
+            ),
+            (16.0 * setup.sky_entries, Some(("uv_step", "sky entries"))),
+        ];
+        let (_, driver) =
+            terms.into_iter().fold(
+                (f64::NEG_INFINITY, None),
+                |a, b| if b.0 > a.0 { b } else { a },
             );
-            ("n_horns", what)
-        })
+        match driver {
+            Some((parameter, what)) => (
+                parameter,
+                format!("the exact operator's weights on its {what} ({rows:.3e} rows)"),
+            ),
+            None => self.cost_driver(&setup),
+        }
     }
 
     /// The parameter that drives the cost, and what it makes large.

@@ -25,13 +25,6 @@ impl Deref for Point {
     }
 }
 
-impl Point {
-    /// Whether the point passes a `where` filter.
-    pub fn matches(&self, filter: &Filter) -> bool {
-        matches(&self.params, filter)
-    }
-}
-
 /// Whether parameter values pass a `where` filter.
 pub fn matches(params: &ParamSet, filter: &Filter) -> bool {
     let values = params.values();

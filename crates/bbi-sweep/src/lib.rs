@@ -22,8 +22,8 @@ pub use error::SweepError;
 pub use grid::{Grid, Point, point_seed};
 pub use merge::{MergeSummary, merge};
 pub use runner::{
-    Estimate, Invocation, Observer, RunOptions, RunSummary, describe, estimate, failure_report,
-    run_sweep, validate_points,
+    Estimate, Invocation, Observer, RunOptions, RunSummary, check_memory, describe, estimate,
+    failure_report, run_sweep, validate_points,
 };
 pub use spec::{load_spec, parse_spec};
 pub use store::{PointOutcome, table_fingerprint};

@@ -289,7 +289,7 @@ pub fn validate_points(spec: &Spec, shard: Option<Shard>) -> Result<(), SpecErro
         if seen.insert((param.to_owned(), message.clone())) && errors.len() < MAX_ERRORS {
             let msg = format!(
                 "point {id} ({}): {message}",
-                describe(spec, &grid.point(id))
+                describe(spec, &grid.params(id))
             );
             errors.push(spec.location_of(param).error(msg));
         }
@@ -331,14 +331,14 @@ fn chunks(spec: &Spec, grid: &Grid, ids: &[u64]) -> Vec<Vec<u64>> {
     out
 }
 
-/// The peak memory in bytes of the most demanding point of `ids`, and how many points
+/// The peak memory in bytes of the most demanding point of `shard`, and how many points
 /// have an MC or exact stage (analytic points are small: none without those stages).
-fn peak_point_bytes(spec: &Spec, grid: &Grid, ids: &[u64]) -> (f64, usize) {
+fn peak_point_bytes(spec: &Spec, grid: &Grid, shard: Option<Shard>) -> (f64, usize) {
     if !spec.runs_mc() && !spec.runs_exact() {
         return (0.0, 0);
     }
-    ids.par_iter()
-        .map(|&id| {
+    grid.par_ids(shard)
+        .map(|id| {
             let p = grid.params(id);
             let want = wants(spec, &p);
             (stage_cost(want, &p).1, usize::from(want.mc || want.exact))
@@ -346,18 +346,21 @@ fn peak_point_bytes(spec: &Spec, grid: &Grid, ids: &[u64]) -> (f64, usize) {
         .reduce(|| (0.0, 0), |a, b| (a.0.max(b.0), a.1 + b.1))
 }
 
-/// Refuses a run whose `threads` points at once could need more than
-/// [`MAX_SWEEP_BYTES`](bbi_sim::MAX_SWEEP_BYTES), naming a thread count that fits
-/// (`threads`: at most the threads, at most the MC and exact points).
-fn check_memory(max_point_bytes: f64, threads: usize) -> Result<(), SweepError> {
+/// Refuses a sweep of `shard` whose points, on the current pool's threads, could need
+/// more than [`MAX_SWEEP_BYTES`](bbi_sim::MAX_SWEEP_BYTES) at once, naming a thread
+/// count that fits (at most one MC or exact point per thread runs at a time).
+pub fn check_memory(spec: &Spec, shard: Option<Shard>) -> Result<(), SweepError> {
+    let threads = rayon::current_num_threads();
+    let (max_point_bytes, heavy) = peak_point_bytes(spec, &Grid::new(spec), shard);
+    let at_once = threads.min(heavy);
     let limit = bbi_sim::MAX_SWEEP_BYTES;
-    let total = max_point_bytes * threads as f64;
+    let total = max_point_bytes * at_once as f64;
     if total <= limit {
         return Ok(());
     }
     let fits = (limit / max_point_bytes).floor().max(1.0);
     Err(SweepError::TooLarge(format!(
-        "--threads {threads}: {threads} points at once may need {} ({} for the largest \
+        "--threads {threads}: {at_once} points at once may need {} ({} for the largest \
          point), more than the {} a sweep may use; use --threads {fits} or fewer",
         bbi_sim::human_bytes(total),
         bbi_sim::human_bytes(max_point_bytes),
@@ -497,8 +500,7 @@ pub fn run_sweep(spec: &Spec, opts: &RunOptions<'_>) -> Result<RunSummary, Sweep
     validate_points(spec, opts.shard)?;
     let grid = Grid::new(spec);
     let planned = grid.ids(opts.shard);
-    let (peak_bytes, heavy) = peak_point_bytes(spec, &grid, &planned);
-    check_memory(peak_bytes, rayon::current_num_threads().min(heavy))?;
+    check_memory(spec, opts.shard)?;
     // Held until the run returns: a second writer into the folder is refused, not mixed in.
     let _lock = ResultsDir::new(&opts.out_dir)
         .lock()
