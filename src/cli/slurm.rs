@@ -15,12 +15,12 @@ use anyhow::{Context, Result, bail};
 use std::collections::BTreeSet;
 
 use bbi_results::{ResultsDir, Spec};
-use bbi_sweep::SweepError;
 use bbi_sweep::slurm::{
     Plan, Previous, QueuedJob, Resources, Submission, SubmissionLog, array_script, array_spec,
     checked_directive_path, checked_mem, checked_partition, checked_time, classify,
     complete_shards, merge_script, parse_squeue, submit_commands,
 };
+use bbi_sweep::{SweepError, check_memory};
 
 use super::usage;
 
@@ -190,6 +190,14 @@ fn dry_run_text(plan: &Plan, written: &[(PathBuf, String)], report: &mut String)
 
 pub fn run(args: &Args) -> Result<ExitCode> {
     let (mut plan, spec) = plan(args)?;
+    // Each task runs its shard on --cpus-per-task threads: refuse now what every task
+    // would refuse on the cluster.
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(plan.resources.cpus_per_task as usize)
+        .build()
+        .context("starting the thread pool")?
+        .install(|| check_memory(&spec, None, u64::from(plan.shards), "--cpus-per-task"))
+        .map_err(|e| super::UsageError(e.to_string()))?;
     let mut report = String::new();
     // Before looking at the shards: tasks of an earlier submission may still write them.
     let log = if args.submit {

@@ -274,7 +274,8 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         // On the pool of --threads, refusing what the real run would refuse.
         let report = pool.install(|| -> anyhow::Result<String> {
             validate_points(&spec, args.shard).map_err(|e| UsageError(e.to_string()))?;
-            check_memory(&spec, args.shard).map_err(|e| UsageError(e.to_string()))?;
+            check_memory(&spec, args.shard, 1, "--threads")
+                .map_err(|e| UsageError(e.to_string()))?;
             Ok(dry_run(&spec, args.shard, pool.current_num_threads()))
         })?;
         say(&report)?;

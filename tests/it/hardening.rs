@@ -204,6 +204,28 @@ fn threads_times_the_largest_point_must_fit() {
     let (out, _) = bounded(&six_args, Duration::from_secs(60));
     let err = refused(&out, &six_args, "--threads 8: 6 points at once");
     assert!(err.contains("use --threads 5 or fewer"), "{err}");
+    // A Slurm task runs its shard on --cpus-per-task threads: refused at planning time,
+    // unless the shards hold few enough of the points each.
+    let plan = |shards: &str, out: &str| {
+        let out_dir = dir.join(out);
+        let args = [
+            "slurm",
+            path_str(&spec),
+            "--shards",
+            shards,
+            "--cpus-per-task",
+            "8",
+            "--out",
+            path_str(&out_dir),
+        ]
+        .map(str::to_owned);
+        let refs: Vec<&str> = args.iter().map(String::as_str).collect();
+        (bounded(&refs, Duration::from_secs(60)).0, refs.join(" "))
+    };
+    let (out, args) = plan("1", "slurm-1");
+    refused(&out, &[&args], "--cpus-per-task 8: 8 points at once");
+    let (out, args) = plan("2", "slurm-2");
+    assert_eq!(out.status.code(), Some(0), "{args}: {}", text(&out.stderr));
 }
 
 #[test]

@@ -332,26 +332,47 @@ fn chunks(spec: &Spec, grid: &Grid, ids: &[u64]) -> Vec<Vec<u64>> {
 }
 
 /// The peak memory in bytes of the most demanding point of `shard`, and how many points
-/// have an MC or exact stage (analytic points are small: none without those stages).
-fn peak_point_bytes(spec: &Spec, grid: &Grid, shard: Option<Shard>) -> (f64, usize) {
+/// have an MC or exact stage (analytic points are small: none without those stages) in
+/// the fullest of `slices` interleaved slices of it (the Slurm shards; 1 for one run).
+fn peak_point_bytes(spec: &Spec, grid: &Grid, shard: Option<Shard>, slices: u64) -> (f64, usize) {
     if !spec.runs_mc() && !spec.runs_exact() {
         return (0.0, 0);
     }
-    grid.par_ids(shard)
-        .map(|id| {
-            let p = grid.params(id);
-            let want = wants(spec, &p);
-            (stage_cost(want, &p).1, usize::from(want.mc || want.exact))
-        })
-        .reduce(|| (0.0, 0), |a, b| (a.0.max(b.0), a.1 + b.1))
+    let n = usize::try_from(slices.max(1)).unwrap_or(usize::MAX);
+    let (bytes, heavy) = grid
+        .par_ids(shard)
+        .fold(
+            || (0.0_f64, vec![0usize; n]),
+            |(bytes, mut heavy), id| {
+                let p = grid.params(id);
+                let want = wants(spec, &p);
+                heavy[(id % n as u64) as usize] += usize::from(want.mc || want.exact);
+                (bytes.max(stage_cost(want, &p).1), heavy)
+            },
+        )
+        .reduce(
+            || (0.0, vec![0; n]),
+            |(a, mut ha), (b, hb)| {
+                ha.iter_mut().zip(hb).for_each(|(x, y)| *x += y);
+                (a.max(b), ha)
+            },
+        );
+    (bytes, heavy.into_iter().max().unwrap_or(0))
 }
 
 /// Refuses a sweep of `shard` whose points, on the current pool's threads, could need
 /// more than [`MAX_SWEEP_BYTES`](bbi_sim::MAX_SWEEP_BYTES) at once, naming a thread
-/// count that fits (at most one MC or exact point per thread runs at a time).
-pub fn check_memory(spec: &Spec, shard: Option<Shard>) -> Result<(), SweepError> {
+/// count that fits (at most one MC or exact point per thread runs at a time); `flag` is
+/// the option that sets the thread count (`--threads`, `--cpus-per-task`); `slices`
+/// the number of separate runs the points are split into (Slurm shards; 1 for one run).
+pub fn check_memory(
+    spec: &Spec,
+    shard: Option<Shard>,
+    slices: u64,
+    flag: &str,
+) -> Result<(), SweepError> {
     let threads = rayon::current_num_threads();
-    let (max_point_bytes, heavy) = peak_point_bytes(spec, &Grid::new(spec), shard);
+    let (max_point_bytes, heavy) = peak_point_bytes(spec, &Grid::new(spec), shard, slices);
     let at_once = threads.min(heavy);
     let limit = bbi_sim::MAX_SWEEP_BYTES;
     let total = max_point_bytes * at_once as f64;
@@ -360,8 +381,8 @@ pub fn check_memory(spec: &Spec, shard: Option<Shard>) -> Result<(), SweepError>
     }
     let fits = (limit / max_point_bytes).floor().max(1.0);
     Err(SweepError::TooLarge(format!(
-        "--threads {threads}: {at_once} points at once may need {} ({} for the largest \
-         point), more than the {} a sweep may use; use --threads {fits} or fewer",
+        "{flag} {threads}: {at_once} points at once may need {} ({} for the largest \
+         point), more than the {} a sweep may use; use {flag} {fits} or fewer",
         bbi_sim::human_bytes(total),
         bbi_sim::human_bytes(max_point_bytes),
         bbi_sim::human_bytes(limit),
@@ -500,7 +521,7 @@ pub fn run_sweep(spec: &Spec, opts: &RunOptions<'_>) -> Result<RunSummary, Sweep
     validate_points(spec, opts.shard)?;
     let grid = Grid::new(spec);
     let planned = grid.ids(opts.shard);
-    check_memory(spec, opts.shard)?;
+    check_memory(spec, opts.shard, 1, "--threads")?;
     // Held until the run returns: a second writer into the folder is refused, not mixed in.
     let _lock = ResultsDir::new(&opts.out_dir)
         .lock()
