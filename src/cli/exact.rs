@@ -127,11 +127,7 @@ fn json(config: &McConfig, echo: Echo, result: &ExactResult) -> anyhow::Result<S
 
 /// A value as text: counts as integers, measurements with 5 significant digits.
 fn text(q: &Quantity, value: f64) -> String {
-    if q.count {
-        format!("{value}")
-    } else {
-        format!("{value:.4e}")
-    }
+    super::mc::value_text(value, q.count)
 }
 
 /// The bin columns the table shows (all are in json and in exact_spectra.parquet).

@@ -150,8 +150,12 @@ fn table(echo: &[(&'static str, Value)], result: &McResult, spectra: bool) -> St
 
 /// A summary scalar as text: counts as integers, measurements with 5 significant digits.
 fn scalar_text(s: &bbi_sim::McSummary, scalar: McScalar) -> String {
-    let value = s.scalar(scalar);
-    if scalar.is_count() {
+    value_text(s.scalar(scalar), scalar.is_count())
+}
+
+/// An output number as text: counts as integers, measurements with 5 significant digits.
+pub(super) fn value_text(value: f64, count: bool) -> String {
+    if count {
         format!("{value}")
     } else {
         format!("{value:.4e}")

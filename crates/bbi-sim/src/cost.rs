@@ -80,27 +80,31 @@ impl McConfig {
     /// (6 N_≠ rows × 3 Stokes × targets, complex), and its application to every kernel
     /// sample grouped by mode.
     pub fn exact_cost(&self) -> Cost {
-        let setup = Self {
-            n_maps: 0,
-            ..self.clone()
-        }
-        .cost();
-        let side = self.side() as f64;
-        let n_classes = ((2.0 * side - 1.0).powi(2) - 1.0) / 2.0;
-        let rows = 6.0 * n_classes;
-        let targets = (n_classes + 1.0) * self.n_freq as f64;
-        let n_delta = 2.0 * self.n_phases as f64 - 1.0;
-        let n_z = 3.0 * (n_classes + 1.0) * n_delta;
-        let bytes = setup.bytes
-            + 8.0 * rows * (setup.n_samples + n_z + 6.0 * targets)
-            + 16.0 * setup.sky_entries;
-        let flops = 2.0 * rows * setup.n_samples * 6.0 * n_classes
-            + 4.0 * rows * 3.0 * targets * n_delta
-            + 4.0 * rows * 3.0 * setup.sky_entries;
+        let e = self.exact_sizes();
+        let setup = &e.setup;
+        let flops = 2.0 * e.rows * setup.n_samples * 6.0 * e.n_classes
+            + 4.0 * e.rows * 3.0 * e.targets * e.n_delta
+            + 4.0 * e.rows * 3.0 * setup.sky_entries;
         Cost {
-            bytes,
+            bytes: e.memory_terms().iter().map(|(bytes, _)| bytes).sum(),
             core_seconds: setup.core_seconds + flops * 1e-9,
-            ..setup
+            ..e.setup
+        }
+    }
+
+    /// The sizes an exact evaluation's cost follows from.
+    fn exact_sizes(&self) -> ExactSizes {
+        let n_classes = ((2.0 * self.side() as f64 - 1.0).powi(2) - 1.0) / 2.0;
+        ExactSizes {
+            setup: Self {
+                n_maps: 0,
+                ..self.clone()
+            }
+            .cost(),
+            n_classes,
+            rows: 6.0 * n_classes,
+            targets: (n_classes + 1.0) * self.n_freq as f64,
+            n_delta: 2.0 * self.n_phases as f64 - 1.0,
         }
     }
 
@@ -121,26 +125,8 @@ impl McConfig {
     /// setup (as for the MC), the weights on the band integrals (n_phases), on the node
     /// visibilities (n_freq) or the kernel samples (uv_step).
     fn exact_cost_driver(&self) -> (&'static str, String) {
-        let setup = Self {
-            n_maps: 0,
-            ..self.clone()
-        }
-        .cost();
-        let side = self.side() as f64;
-        let n_classes = ((2.0 * side - 1.0).powi(2) - 1.0) / 2.0;
-        let rows = 6.0 * n_classes;
-        let terms = [
-            (setup.bytes, None),
-            (
-                8.0 * rows * 3.0 * (n_classes + 1.0) * (2.0 * self.n_phases as f64 - 1.0),
-                Some(("n_phases", "phase differences")),
-            ),
-            (
-                48.0 * rows * (n_classes + 1.0) * self.n_freq as f64,
-                Some(("n_freq", "frequency nodes")),
-            ),
-            (16.0 * setup.sky_entries, Some(("uv_step", "sky entries"))),
-        ];
+        let e = self.exact_sizes();
+        let terms = e.memory_terms();
         let (_, driver) =
             terms.into_iter().fold(
                 (f64::NEG_INFINITY, None),
@@ -149,9 +135,12 @@ impl McConfig {
         match driver {
             Some((parameter, what)) => (
                 parameter,
-                format!("the exact operator's weights on its {what} ({rows:.3e} rows)"),
+                format!(
+                    "the exact operator's weights on its {what} ({:.3e} rows)",
+                    e.rows
+                ),
             ),
-            None => self.cost_driver(&setup),
+            None => self.cost_driver(&e.setup),
         }
     }
 
@@ -182,6 +171,42 @@ impl McConfig {
                 format!("the {matrix} design matrix (n_horns = {})", self.n_horns),
             )
         }
+    }
+}
+
+/// Sizes of an exact evaluation: the MC setup it shares, baseline classes, output rows,
+/// (point, node) targets and phase differences.
+struct ExactSizes {
+    setup: Cost,
+    n_classes: f64,
+    rows: f64,
+    targets: f64,
+    n_delta: f64,
+}
+
+impl ExactSizes {
+    /// Bytes of each part, with the parameter that drives it (none: the setup's and the
+    /// pseudo-inverse rows, which follow the design matrix): the setup, the broadband
+    /// pseudo-inverse rows, the weights on the band integrals, the node weights (complex)
+    /// and the kernel samples grouped by mode.
+    fn memory_terms(&self) -> [(f64, Option<(&'static str, &'static str)>); 5] {
+        let n_z = 3.0 * (self.n_classes + 1.0) * self.n_delta;
+        [
+            (self.setup.bytes, None),
+            (8.0 * self.rows * self.setup.n_samples, None),
+            (
+                8.0 * self.rows * n_z,
+                Some(("n_phases", "phase differences")),
+            ),
+            (
+                48.0 * self.rows * self.targets,
+                Some(("n_freq", "frequency nodes")),
+            ),
+            (
+                16.0 * self.setup.sky_entries,
+                Some(("uv_step", "sky entries")),
+            ),
+        ]
     }
 }
 

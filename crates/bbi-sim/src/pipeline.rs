@@ -59,6 +59,9 @@ pub struct Pipeline {
     pub(crate) sampler: Sampler,
     pub(crate) spectrum: Spectrum,
     pub(crate) noise_sigma: f64,
+    pub(crate) beam: Beam,
+    /// Spacing of the uv grid of the sky modes (uv units).
+    pub(crate) uv_step: f64,
 }
 
 impl Pipeline {
@@ -142,6 +145,8 @@ impl Pipeline {
             sampler,
             spectrum,
             noise_sigma,
+            beam,
+            uv_step: step,
         })
     }
 

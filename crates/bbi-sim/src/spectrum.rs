@@ -2,6 +2,7 @@
 
 use std::f64::consts::PI;
 use std::path::Path;
+use std::sync::OnceLock;
 
 use crate::SimError;
 
@@ -94,26 +95,33 @@ pub struct Cl {
     pub te: f64,
 }
 
+/// An embedded CAMB text, parsed on first use (every point of a sweep needs it).
+fn embedded(cell: &'static OnceLock<Spectrum>, text: &str) -> &'static Spectrum {
+    cell.get_or_init(|| {
+        Spectrum::from_camb_text(text, CambLayout::Lensed).expect("embedded spectra parse")
+    })
+}
+
 impl Spectrum {
     /// The embedded WMAP-5-like default.
     pub fn wmap5_default() -> Self {
-        Self::from_camb_text(DEFAULT_SPECTRUM, CambLayout::Lensed)
-            .expect("embedded default spectrum parses")
+        static PARSED: OnceLock<Spectrum> = OnceLock::new();
+        embedded(&PARSED, DEFAULT_SPECTRUM).clone()
     }
 
     /// The embedded tensor template: unlensed tensor spectra of the default cosmology at
     /// r = 1, with the tensor tilt of its r = 0.1 (so its tensor part is 0.1 × this).
     /// The default stops its tensors at ℓ = 600; this template runs to ℓ = 2000.
-    pub fn tensor_template_r1() -> Self {
-        Self::from_camb_text(TENSOR_TEMPLATE_R1, CambLayout::Lensed)
-            .expect("embedded tensor template parses")
+    pub fn tensor_template_r1() -> &'static Self {
+        static PARSED: OnceLock<Spectrum> = OnceLock::new();
+        embedded(&PARSED, TENSOR_TEMPLATE_R1)
     }
 
     /// The embedded lensing template: lensed scalar spectra of the default cosmology with
     /// r = 0, whose BB is the lensing B modes alone.
-    pub fn lensing_template() -> Self {
-        Self::from_camb_text(LENSING_TEMPLATE, CambLayout::Lensed)
-            .expect("embedded lensing template parses")
+    pub fn lensing_template() -> &'static Self {
+        static PARSED: OnceLock<Spectrum> = OnceLock::new();
+        embedded(&PARSED, LENSING_TEMPLATE)
     }
 
     /// Reads a CAMB `.dat` file; the layout follows from its header or column count.
@@ -329,13 +337,13 @@ mod tests {
             c.tt > 0.0 && c.ee > 0.0 && c.bb > 0.0
         }));
         // Recombination bump of D_ℓ^BB: 0.0709 μK² at ℓ = 88, 0.0699 μK² at ℓ = 80.
-        let peak = bb_peak(&s, 30..=300);
+        let peak = bb_peak(s, 30..=300);
         assert!((80.0..=95.0).contains(&peak), "peak at {peak}");
-        assert!((d_bb(&s, peak) - 0.0709).abs() < 1e-4, "{}", d_bb(&s, peak));
-        assert!((d_bb(&s, 80.0) - 0.0699).abs() < 1e-4, "{}", d_bb(&s, 80.0));
+        assert!((d_bb(s, peak) - 0.0709).abs() < 1e-4, "{}", d_bb(s, peak));
+        assert!((d_bb(s, 80.0) - 0.0699).abs() < 1e-4, "{}", d_bb(s, 80.0));
         // The reionisation bump below ℓ ≈ 10 is lower; by ℓ = 2000 the tail is < 0.2%.
-        assert!(d_bb(&s, 5.0) < 0.5 * d_bb(&s, peak));
-        assert!(d_bb(&s, 2000.0) < 2e-3 * d_bb(&s, peak));
+        assert!(d_bb(s, 5.0) < 0.5 * d_bb(s, peak));
+        assert!(d_bb(s, 2000.0) < 2e-3 * d_bb(s, peak));
     }
 
     #[test]
@@ -352,13 +360,13 @@ mod tests {
         let arcmin = PI / (180.0 * 60.0);
         let noise_uk_arcmin = white.sqrt() / arcmin;
         assert!((4.0..6.0).contains(&noise_uk_arcmin), "{noise_uk_arcmin}");
-        assert!(d_bb(&s, 2.0) < 1e-5);
+        assert!(d_bb(s, 2.0) < 1e-5);
         // D_ℓ^BB peaks at 0.0905 μK² at ℓ = 884.
-        let peak = bb_peak(&s, 2..=2000);
+        let peak = bb_peak(s, 2..=2000);
         assert!((800.0..=1000.0).contains(&peak), "peak at {peak}");
-        assert!((d_bb(&s, peak) - 0.0905).abs() < 1e-4, "{}", d_bb(&s, peak));
+        assert!((d_bb(s, peak) - 0.0905).abs() < 1e-4, "{}", d_bb(s, peak));
         // At the tensor bump the lensing BB is that of r ≈ 0.03 (0.0019/0.0699).
-        let r_equivalent = d_bb(&s, 80.0) / d_bb(&Spectrum::tensor_template_r1(), 80.0);
+        let r_equivalent = d_bb(s, 80.0) / d_bb(Spectrum::tensor_template_r1(), 80.0);
         assert!((0.02..0.04).contains(&r_equivalent), "{r_equivalent}");
     }
 

@@ -122,23 +122,29 @@ fn unseeded_config(p: &ParamSet) -> Result<McConfig, bbi_sim::SimError> {
     McConfig::from_params(p, 0).map_err(bbi_sim::SimError::from)
 }
 
-/// The Monte-Carlo cost model of a point (see [`McConfig::cost`]); zero when the point's
-/// configuration is invalid (validation reports it).
-fn mc_cost(p: &ParamSet) -> bbi_sim::Cost {
-    unseeded_config(p).map_or_else(|_| bbi_sim::Cost::default(), |c| c.cost())
-}
-
-/// The exact stage's cost model of a point (see [`McConfig::exact_cost`]).
-fn exact_cost(p: &ParamSet) -> bbi_sim::Cost {
-    unseeded_config(p).map_or_else(|_| bbi_sim::Cost::default(), |c| c.exact_cost())
+/// The cost models of the MC and exact stages a point gets (see [`McConfig::cost`],
+/// [`McConfig::exact_cost`]): zero for a stage it does not get, or when its configuration
+/// is invalid (validation reports it).
+fn stage_costs(want: Wants, p: &ParamSet) -> [bbi_sim::Cost; 2] {
+    let none = bbi_sim::Cost::default;
+    if !want.mc && !want.exact {
+        return [none(), none()];
+    }
+    unseeded_config(p).map_or_else(
+        |_| [none(), none()],
+        |c| {
+            [
+                if want.mc { c.cost() } else { none() },
+                if want.exact { c.exact_cost() } else { none() },
+            ]
+        },
+    )
 }
 
 /// The core-seconds of the MC and exact stages a point gets, and the larger of their
 /// peak memories in bytes.
 fn stage_cost(want: Wants, p: &ParamSet) -> (f64, f64) {
-    let none = bbi_sim::Cost::default;
-    let mc = if want.mc { mc_cost(p) } else { none() };
-    let exact = if want.exact { exact_cost(p) } else { none() };
+    let [mc, exact] = stage_costs(want, p);
     (
         mc.core_seconds + exact.core_seconds,
         mc.bytes.max(exact.bytes),
@@ -187,21 +193,11 @@ impl Estimate {
         {
             e.n_kernel_rows = (k.ell0.len() * k.n_points * 3) as u64;
         }
-        for (run, cost, count) in [
-            (
-                want.mc,
-                mc_cost as fn(&ParamSet) -> bbi_sim::Cost,
-                &mut e.n_mc_points,
-            ),
-            (want.exact, exact_cost, &mut e.n_exact_points),
-        ] {
-            if run {
-                let cost = cost(p);
-                *count = 1;
-                e.core_seconds += cost.core_seconds;
-                e.max_point_bytes = e.max_point_bytes.max(cost.bytes);
-            }
-        }
+        e.n_mc_points = u64::from(want.mc);
+        e.n_exact_points = u64::from(want.exact);
+        let (core_seconds, bytes) = stage_cost(want, p);
+        e.core_seconds += core_seconds;
+        e.max_point_bytes = bytes;
         e
     }
 

@@ -127,10 +127,12 @@ fn points_batch(outcomes: &[PointOutcome]) -> RecordBatch {
     cols.push(Arc::new(BooleanArray::from(
         outcomes.iter().map(|o| o.exact_run).collect::<Vec<_>>(),
     )));
+    let exact: Vec<Option<[f64; EXACT_SCALARS.len()]>> = outcomes
+        .iter()
+        .map(|o| o.exact.as_ref().map(|e| e.summary.values()))
+        .collect();
     for (i, q) in EXACT_SCALARS.iter().enumerate() {
-        let vals = outcomes
-            .iter()
-            .map(|o| o.exact.as_ref().map(|e| e.summary.values()[i]));
+        let vals = exact.iter().map(|v| v.map(|v| v[i]));
         cols.push(if q.count {
             Arc::new(vals.map(|v| v.map(|x| x as i64)).collect::<Int64Array>())
         } else {

@@ -21,11 +21,7 @@ pub(crate) fn evaluate(
     penalties: Penalties,
     sensitivity: &Sensitivity,
 ) -> Result<ExactResult, SimError> {
-    let beam = Beam::from_fwhm_deg(
-        pipeline.config.fwhm_deg,
-        pipeline.config.beam_frequency_scaling,
-    )?;
-    let bins = ell_bins(pipeline, moments, &beam, sensitivity)?;
+    let bins = ell_bins(pipeline, moments, sensitivity)?;
     let sum = |f: &dyn Fn(&ClassMoments) -> f64| moments.iter().map(f).sum::<f64>();
     let bias = |f: &dyn Fn(&ExactBin) -> (f64, f64)| {
         let errs: Vec<f64> = bins
@@ -79,9 +75,9 @@ pub(crate) fn evaluate(
 fn ell_bins(
     pipeline: &Pipeline,
     moments: &[ClassMoments],
-    beam: &Beam,
     sensitivity: &Sensitivity,
 ) -> Result<Vec<ExactBin>, SimError> {
+    let beam = &pipeline.beam;
     let classes = &pipeline.classes;
     let ranges = bin_ranges(classes);
     let ells: Vec<f64> = ranges.iter().map(|r| classes[r.start].ell()).collect();

@@ -151,10 +151,9 @@ pub fn exact(config: &McConfig, sensitivity: &Sensitivity) -> Result<ExactResult
     config.validate_exact()?;
     let pipeline = Pipeline::new(&config)?;
     let operator = operator::Operator::new(&pipeline);
-    let (tensor, lensing) = (Spectrum::tensor_template_r1(), Spectrum::lensing_template());
     let templates = moments::Templates {
-        tensor: &tensor,
-        lensing: &lensing,
+        tensor: Spectrum::tensor_template_r1(),
+        lensing: Spectrum::lensing_template(),
     };
     let moments = moments::class_moments(&pipeline, &operator, &templates);
     let penalties = noise::penalties(&pipeline);

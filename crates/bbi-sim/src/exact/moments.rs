@@ -78,10 +78,7 @@ pub(crate) fn class_moments(
         .map(|c| (2.0 * c.angle()).sin_cos())
         .collect();
     let (starts, entries) = pipeline.engine.entries_by_mode();
-    let step2 = {
-        let step = pipeline.config.uv_step / pipeline_omega(pipeline).sqrt();
-        step * step
-    };
+    let step2 = pipeline.uv_step * pipeline.uv_step;
     let mut out = vec![ClassMoments::default(); n_classes];
     let point_weights = PointWeights::new(pipeline, operator);
     let mut chi = vec![0.0; 6 * operator.n_rows];
@@ -109,14 +106,6 @@ pub(crate) fn class_moments(
     out
 }
 
-fn pipeline_omega(pipeline: &Pipeline) -> f64 {
-    bbi_physics::Beam::from_fwhm_deg(
-        pipeline.config.fwhm_deg,
-        pipeline.config.beam_frequency_scaling,
-    )
-    .map_or(f64::NAN, |b| b.omega_sr)
-}
-
 /// The weights of each baseline point in the node basis V: A_p = H_p V (6 n_rows × k,
 /// H_p the point's n_freq targets), direct and conjugated. H_p = A_p Vᵀ up to rounding,
 /// so a mode's χ is Σ_p A_p (Vᵀ K_p,j): k products per point instead of n_freq.
@@ -131,16 +120,22 @@ struct PointWeights {
 impl PointWeights {
     fn new(pipeline: &Pipeline, operator: &Operator) -> Self {
         let n_freq = pipeline.nodes.len();
-        let n_points = pipeline.sampler.n_points();
-        let of = |mirrored: bool| -> Vec<DMatrix<f64>> {
-            (0..n_points)
-                .map(|p| operator.targets(p * n_freq, n_freq, mirrored) * &operator.node_basis)
-                .collect()
-        };
+        let direct: Vec<DMatrix<f64>> = (0..pipeline.sampler.n_points())
+            .map(|p| operator.targets(p * n_freq, n_freq) * &operator.node_basis)
+            .collect();
+        // V is real, so H̄_p V is A_p with its imaginary parts (odd rows) negated.
+        let mirrored = direct
+            .iter()
+            .map(|a| {
+                DMatrix::from_fn(a.nrows(), a.ncols(), |r, q| {
+                    if r % 2 == 1 { -a[(r, q)] } else { a[(r, q)] }
+                })
+            })
+            .collect();
         let v = &operator.node_basis;
         Self {
-            direct: of(false),
-            mirrored: of(true),
+            direct,
+            mirrored,
             basis: (0..v.nrows())
                 .flat_map(|f| (0..v.ncols()).map(move |q| v[(f, q)]))
                 .collect(),

@@ -17,13 +17,11 @@ pub(crate) const ROWS_PER_CLASS: usize = 6;
 
 /// H, stored target-major as interleaved (re, im) reals: the weights of target
 /// t = p·n_freq + f and Stokes s on all rows are `[(t·3 + s)·n_rows..][..n_rows]`
-/// complex numbers, contiguous so that the per-mode sums are plain axpys; `conjugate`
-/// holds H̄ for the mirrored kernel samples.
+/// complex numbers, contiguous so that one point's targets are a matrix.
 #[derive(Debug, Clone)]
 pub(crate) struct Operator {
     pub(crate) n_rows: usize,
     weights: Vec<f64>,
-    conjugate: Vec<f64>,
     /// Orthonormal basis (n_freq × k) of the frequency dependence of every weight.
     pub(crate) node_basis: DMatrix<f64>,
 }
@@ -32,34 +30,22 @@ impl Operator {
     pub(crate) fn new(pipeline: &Pipeline) -> Self {
         let broadband = broadband_pinv(pipeline);
         let on_integrals = on_band_integrals(pipeline, &broadband);
-        let weights = on_nodes(pipeline, &on_integrals);
-        let conjugate = weights
-            .chunks_exact(2)
-            .flat_map(|w| [w[0], -w[1]])
-            .collect();
         Self {
             n_rows: broadband.nrows(),
-            weights,
-            conjugate,
+            weights: on_nodes(pipeline, &on_integrals),
             node_basis: node_basis(pipeline),
         }
     }
 
     /// The weights of `count` consecutive targets from `first` as a (6 n_rows) × count
-    /// column-major matrix, conjugated if `mirrored`.
-    pub(crate) fn targets(
-        &self,
-        first: usize,
-        count: usize,
-        mirrored: bool,
-    ) -> DMatrixView<'_, f64> {
+    /// column-major matrix.
+    pub(crate) fn targets(&self, first: usize, count: usize) -> DMatrixView<'_, f64> {
         let len = 6 * self.n_rows;
-        let all = if mirrored {
-            &self.conjugate
-        } else {
-            &self.weights
-        };
-        DMatrixView::from_slice(&all[first * len..(first + count) * len], len, count)
+        DMatrixView::from_slice(
+            &self.weights[first * len..(first + count) * len],
+            len,
+            count,
+        )
     }
 }
 
