@@ -155,17 +155,21 @@ impl Layout {
         let n_d = seq.n_samples();
         let mut a = DMatrix::zeros(n_d, self.n_unknowns());
         let kinds: Vec<ColumnKind> = (0..self.per_class()).map(|j| self.column_kind(j)).collect();
+        let max_delta = seq.max_delta();
+        // Row 0 the nominal phases, row 1 + m those of sub-band m.
+        let factors: Vec<Option<f64>> = std::iter::once(None)
+            .chain(band_factor.iter().copied().map(Some))
+            .collect();
+        let trig = TrigTable::new(phi0, max_delta, &factors);
+        let mut gammas = vec![[0.0; 8]; factors.len()];
         for k in 0..n_d {
             for term in seq.sample(k) {
                 let c = term.class as usize;
-                let d0 = term.delta.map(|m| phi0 * f64::from(m));
-                let nominal = gamma(d0);
-                let scaled: Vec<[f64; 8]> = band_factor
-                    .iter()
-                    .map(|f| gamma(d0.map(|d| d * f)))
-                    .collect();
+                for (row, g) in gammas.iter_mut().enumerate() {
+                    *g = gamma(term.delta.map(|d| trig.sin_cos(row, d)));
+                }
                 for (j, kind) in kinds.iter().enumerate() {
-                    let g = kind.sub_band.map_or(&nominal, |m| &scaled[m]);
+                    let g = &gammas[kind.sub_band.map_or(0, |m| m + 1)];
                     a[(k, self.class_column(c, j))] += term.weight * g[kind.component];
                 }
             }
@@ -173,13 +177,43 @@ impl Layout {
                 let col = self.auto_column();
                 a[(k, col)] = 1.0;
                 for t in seq.sample_auto(k) {
-                    let (s, c) = (phi0 * f64::from(t.delta)).sin_cos();
+                    let (s, c) = trig.sin_cos(0, t.delta);
                     a[(k, col + 1)] += t.weight * c;
                     a[(k, col + 2)] += t.weight * s;
                 }
             }
         }
         a
+    }
+}
+
+/// sin and cos of φ0·δ (·f) for every integer difference δ ∈ [−max, max], one row per
+/// phase factor: a design matrix needs a few hundred of them, not four per term and
+/// column. The angle is formed as in the per-term formula, so the entries are the same
+/// to the last bit.
+struct TrigTable {
+    max_delta: i32,
+    values: Vec<(f64, f64)>,
+}
+
+impl TrigTable {
+    /// `factors`: none for the nominal phases φ0·δ, Some(f) for φ0·δ·f.
+    fn new(phi0: f64, max_delta: i32, factors: &[Option<f64>]) -> Self {
+        let values = factors
+            .iter()
+            .flat_map(|&f| {
+                (-max_delta..=max_delta).map(move |d| {
+                    let nominal = phi0 * f64::from(d);
+                    f.map_or(nominal, |f| nominal * f).sin_cos()
+                })
+            })
+            .collect();
+        Self { max_delta, values }
+    }
+
+    fn sin_cos(&self, row: usize, delta: i32) -> (f64, f64) {
+        let n = 2 * self.max_delta as usize + 1;
+        self.values[row * n + (delta + self.max_delta) as usize]
     }
 }
 

@@ -58,6 +58,13 @@ impl PhaseSequence {
         &self.terms[self.starts[k]..self.starts[k + 1]]
     }
 
+    /// The largest |δ| of any term (N_φ − 1 at most).
+    pub fn max_delta(&self) -> i32 {
+        let terms = self.terms.iter().flat_map(|t| t.delta);
+        let auto = self.auto.iter().map(|t| t.delta);
+        terms.chain(auto).map(i32::abs).max().unwrap_or(0)
+    }
+
     /// Auto terms of sample k.
     pub fn sample_auto(&self, k: usize) -> &[AutoTerm] {
         &self.auto[self.auto_starts[k]..self.auto_starts[k + 1]]
@@ -163,8 +170,8 @@ impl PhaseSequence {
 /// §Row entries):
 /// 2Re[Σ_p e^{iD_p} V_p] with V_∥∥ = (V_I+V_Q)/2, V_⊥⊥ = (V_I−V_Q)/2,
 /// V_∥⊥ = (V_U−iV_V)/2, V_⊥∥ = (V_U+iV_V)/2.
-pub fn gamma(d: [f64; 4]) -> [f64; 8] {
-    let [(s1, c1), (s2, c2), (s3, c3), (s4, c4)] = d.map(f64::sin_cos);
+/// Takes the (sin, cos) of the four differences D_p (tabulated by the callers).
+pub fn gamma([(s1, c1), (s2, c2), (s3, c3), (s4, c4)]: [(f64, f64); 4]) -> [f64; 8] {
     [
         c1 + c2,
         -(s1 + s2),
@@ -220,7 +227,7 @@ mod tests {
             .map(|(&dp, p)| 2.0 * (Complex64::from_polar(1.0, dp) * p).re)
             .sum();
         let x = [vi.re, vi.im, vq.re, vq.im, vu.re, vu.im, vv.re, vv.im];
-        let g = gamma(d);
+        let g = gamma(d.map(f64::sin_cos));
         let model: f64 = g.iter().zip(x).map(|(a, b)| a * b).sum();
         assert!((direct - model).abs() < 1e-14);
     }
@@ -232,7 +239,7 @@ mod tests {
             let g = gamma_product(p, d[p]);
             std::array::from_fn(|e| acc[e] + g[e])
         });
-        for (a, b) in sum.iter().zip(gamma(d)) {
+        for (a, b) in sum.iter().zip(gamma(d.map(f64::sin_cos))) {
             assert!((a - b).abs() < 1e-15, "{a} vs {b}");
         }
     }
@@ -252,7 +259,11 @@ mod tests {
         let mut sum = [0.0; 8];
         let mut sum2 = [0.0; 8];
         for k in 0..n {
-            let g = gamma(seq.sample(k)[0].delta.map(|m| f64::from(m) * phi0));
+            let g = gamma(
+                seq.sample(k)[0]
+                    .delta
+                    .map(|m| (f64::from(m) * phi0).sin_cos()),
+            );
             for e in 0..8 {
                 sum[e] += g[e];
                 sum2[e] += g[e] * g[e];

@@ -1,12 +1,10 @@
 //! What a reconstruction does to the noise: diag (AᵀA)⁻¹ of the design matrix against the
 //! monochromatic matrix built from the same phase sequence and samples.
 
-use nalgebra::DMatrix;
-
 use crate::Reconstruction;
 use crate::design::Layout;
 use crate::pipeline::Pipeline;
-use crate::solver::Solver;
+use crate::solver::{Solver, normal_inverse_diagonal};
 
 /// Noise penalties (variance ratios) of one configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -80,7 +78,7 @@ fn mean_variance(
 
 /// Mean diag (AᵀA)⁻¹ over the I and over the Q, U unknowns of the monochromatic matrix with
 /// the same samples, from a Cholesky factorization of its normal matrix (well conditioned:
-/// cond(A) ≈ 20 for uniform phases).
+/// cond(A) ≈ 20 for uniform phases); NaN, which the finite checks refuse, if it fails.
 fn monochromatic_variances(pipeline: &Pipeline) -> (f64, f64) {
     let layout = Layout {
         kind: Reconstruction::Monochromatic,
@@ -88,16 +86,12 @@ fn monochromatic_variances(pipeline: &Pipeline) -> (f64, f64) {
         ..pipeline.layout
     };
     let a = layout.design_matrix(&pipeline.seq, pipeline.phi0, &[1.0]);
-    let n = a.ncols();
-    // A product of the transpose (matrixmultiply) is several times faster than tr_mul.
-    let inverse = (a.transpose() * &a)
-        .cholesky()
-        .map_or_else(|| DMatrix::from_element(n, n, f64::NAN), |c| c.inverse());
+    let diagonal = normal_inverse_diagonal(&a).unwrap_or_else(|| vec![f64::NAN; a.ncols()]);
     let classes = pipeline.classes.len();
     let mean = |components: &[usize]| {
         mean_variance(classes, components, |c, e| {
             let col = layout.broadband_columns(c, e)[0];
-            vec![inverse[(col, col)]]
+            vec![diagonal[col]]
         })
     };
     (mean(&I_COMPONENTS), mean(&POL_COMPONENTS))

@@ -63,7 +63,7 @@ impl Operator {
 /// row order of [`Operator`] (n_rows × N_d).
 fn broadband_pinv(pipeline: &Pipeline, dense: &DenseQr) -> DMatrix<f64> {
     let n_classes = pipeline.classes.len();
-    let mut combinations = DMatrix::zeros(ROWS_PER_CLASS * n_classes, pipeline.n_unknowns());
+    let mut combinations = vec![Vec::new(); ROWS_PER_CLASS * n_classes];
     let row = |x: usize, part: usize, c: usize| (x * 2 + part) * n_classes + c;
     for (c, class) in pipeline.classes.iter().enumerate() {
         let (sin, cos) = (2.0 * class.angle()).sin_cos();
@@ -78,7 +78,7 @@ fn broadband_pinv(pipeline: &Pipeline, dense: &DenseQr) -> DMatrix<f64> {
             ];
             for (x, stokes, weight) in terms {
                 for col in pipeline.layout.broadband_columns(c, 2 * stokes + part) {
-                    combinations[(row(x, part, c), col)] += weight;
+                    combinations[row(x, part, c)].push((col, weight));
                 }
             }
         }
@@ -87,14 +87,16 @@ fn broadband_pinv(pipeline: &Pipeline, dense: &DenseQr) -> DMatrix<f64> {
 }
 
 /// G = P_b M: the rows on the band integrals Re Y_{p,s}(δ), column (p·3 + s)·n_δ + δ + D.
-/// The sampler's terms are sorted by column first so that each column of G is summed in
-/// cache (G is larger than L2 for 16 horns).
+/// The sampler's terms are taken point by point, in sample order within a point: the
+/// point's block of G stays in cache while each pinv column is read once per point and
+/// used for all of the sample's terms on it (G and the pinv are larger than L2 from 64
+/// horns on).
 fn on_band_integrals(pipeline: &Pipeline, broadband: &DMatrix<f64>) -> DMatrix<f64> {
     let sampler = &pipeline.sampler;
     let max_delta = sampler.max_delta();
     let n_delta = 2 * max_delta as usize + 1;
     let n_rows = broadband.nrows();
-    let n_columns = sampler.n_points() * 3 * n_delta;
+    let n_points = sampler.n_points();
     let mut terms = Vec::new();
     for k in 0..pipeline.seq.n_samples() {
         sampler.for_each_coefficient(&pipeline.seq, k, |p, s, d, coeff| {
@@ -102,31 +104,38 @@ fn on_band_integrals(pipeline: &Pipeline, broadband: &DMatrix<f64>) -> DMatrix<f
             terms.push((z as u32, k as u32, coeff));
         });
     }
-    let terms = counting_sort(&terms, n_columns);
-    let mut g = DMatrix::zeros(n_rows, n_columns);
+    let terms = counting_sort(&terms, n_points, |z| z as usize / (3 * n_delta));
+    let mut g = DMatrix::zeros(n_rows, n_points * 3 * n_delta);
     let (out, pinv) = (g.as_mut_slice(), broadband.as_slice());
-    for &(z, k, coeff) in &terms {
-        let (z, k) = (z as usize, k as usize);
-        let column = &pinv[k * n_rows..(k + 1) * n_rows];
-        for (g, b) in out[z * n_rows..(z + 1) * n_rows].iter_mut().zip(column) {
-            *g += coeff * b;
+    // Compiled for the CPU's widest vectors (the default target has SSE2 only).
+    pulp::Arch::new().dispatch(|| {
+        for &(z, k, coeff) in &terms {
+            let (z, k) = (z as usize, k as usize);
+            let column = &pinv[k * n_rows..(k + 1) * n_rows];
+            for (g, b) in out[z * n_rows..(z + 1) * n_rows].iter_mut().zip(column) {
+                *g += coeff * b;
+            }
         }
-    }
+    });
     g
 }
 
-/// `terms` ordered by their first field (< `n`), stably.
-fn counting_sort(terms: &[(u32, u32, f64)], n: usize) -> Vec<(u32, u32, f64)> {
+/// `terms` ordered by `key` of their first field (`key` < `n`), stably.
+fn counting_sort(
+    terms: &[(u32, u32, f64)],
+    n: usize,
+    key: impl Fn(u32) -> usize,
+) -> Vec<(u32, u32, f64)> {
     let mut starts = vec![0usize; n + 1];
     for &(z, _, _) in terms {
-        starts[z as usize + 1] += 1;
+        starts[key(z) + 1] += 1;
     }
-    for z in 0..n {
-        starts[z + 1] += starts[z];
+    for i in 0..n {
+        starts[i + 1] += starts[i];
     }
     let mut sorted = vec![(0, 0, 0.0); terms.len()];
     for &term in terms {
-        let slot = &mut starts[term.0 as usize];
+        let slot = &mut starts[key(term.0)];
         sorted[*slot] = term;
         *slot += 1;
     }

@@ -16,9 +16,12 @@ use faer::linalg::householder::{
     apply_block_householder_sequence_on_the_left_in_place_scratch,
     apply_block_householder_sequence_on_the_left_in_place_with_conj,
 };
+use faer::linalg::matmul::matmul;
 use faer::linalg::solvers::{Qr, SolveLstsq};
-use faer::linalg::triangular_solve::solve_upper_triangular_in_place;
-use faer::{Conj, Mat, MatRef, Par};
+use faer::linalg::triangular_solve::{
+    solve_lower_triangular_in_place, solve_upper_triangular_in_place,
+};
+use faer::{Accum, Conj, Mat, MatRef, Par, Side};
 use nalgebra::DMatrix;
 
 use crate::SimError;
@@ -73,12 +76,15 @@ impl DenseQr {
         })
     }
 
-    /// C (AᵀA)⁻¹Aᵀ = C R⁻¹Qᵀ for the rows of combinations `c` (r × unknowns): what the
-    /// linear combinations c·X̂ of the unknowns take from each sample (r × N_d), as
-    /// Q applied to the padded (C R⁻¹)ᵀ.
-    pub fn pinv_rows(&self, c: &DMatrix<f64>) -> DMatrix<f64> {
-        let (m, n, rows) = (self.qr.Q_basis().nrows(), self.r_inv.nrows(), c.nrows());
-        let top = (c * &self.r_inv).transpose();
+    /// C (AᵀA)⁻¹Aᵀ = C R⁻¹Qᵀ for the rows of combinations `c` (each a few (unknown,
+    /// coefficient) pairs): what the linear combinations c·X̂ of the unknowns take from
+    /// each sample (rows × N_d), as Q applied to the padded (C R⁻¹)ᵀ.
+    pub fn pinv_rows(&self, c: &[Vec<(usize, f64)>]) -> DMatrix<f64> {
+        let (m, n, rows) = (self.qr.Q_basis().nrows(), self.r_inv.nrows(), c.len());
+        // Row i of C R⁻¹, a sum of a few rows of R⁻¹, as column i.
+        let top = DMatrix::from_fn(n, rows, |j, i| {
+            c[i].iter().map(|&(row, w)| w * self.r_inv[(row, j)]).sum()
+        });
         isolated(|| {
             let mut out = Mat::<f64>::zeros(m, rows);
             out.as_mut().subrows_mut(0, n).copy_from(to_faer(&top));
@@ -114,6 +120,30 @@ impl DenseQr {
             })
             .sum()
     }
+}
+
+/// diag (AᵀA)⁻¹ of a well-conditioned `a` (N_d × n) from the Cholesky factor L of its
+/// normal matrix: the squared column norms of L⁻¹. None when AᵀA is not positive
+/// definite. Squaring the condition number costs nothing in precision for the
+/// monochromatic matrix (cond ≈ 20) and halves the flops of a QR.
+pub(crate) fn normal_inverse_diagonal(a: &DMatrix<f64>) -> Option<Vec<f64>> {
+    let (m, n) = a.shape();
+    isolated(|| {
+        let a = MatRef::from_column_major_slice(a.as_slice(), m, n);
+        let mut normal = Mat::<f64>::zeros(n, n);
+        matmul(
+            normal.as_mut(),
+            Accum::Replace,
+            a.transpose(),
+            a,
+            1.0,
+            Par::Seq,
+        );
+        let llt = normal.llt(Side::Lower).ok()?;
+        let mut l_inv = Mat::<f64>::identity(n, n);
+        solve_lower_triangular_in_place(llt.L(), l_inv.as_mut(), Par::Seq);
+        Some((0..n).map(|j| l_inv.col(j).squared_norm_l2()).collect())
+    })
 }
 
 /// σ_max/σ_min of the triangular factor (that of A); ∞ when singular, NaN when the SVD
@@ -161,11 +191,24 @@ mod tests {
         })
     }
 
+    /// The nonzero entries of each row of `c`.
+    fn sparse_rows(c: &DMatrix<f64>) -> Vec<Vec<(usize, f64)>> {
+        c.row_iter()
+            .map(|row| {
+                let entries = row.iter().enumerate();
+                entries
+                    .filter(|e| *e.1 != 0.0)
+                    .map(|(j, &w)| (j, w))
+                    .collect()
+            })
+            .collect()
+    }
+
     #[test]
     fn pseudo_inverse_matches_nalgebra_svd_and_solves_the_normal_equations() {
         let a = tall(300, 40, 1e-5);
         let solver = DenseQr::new(&a).unwrap();
-        let pinv = solver.pinv_rows(&DMatrix::identity(40, 40));
+        let pinv = solver.pinv_rows(&sparse_rows(&DMatrix::identity(40, 40)));
         // Independent reference: nalgebra's SVD pseudo-inverse.
         let reference = a.clone().pseudo_inverse(1e-300).unwrap();
         let diff = (&pinv - &reference).norm() / reference.norm();
@@ -187,7 +230,8 @@ mod tests {
         let solved = solver.solve(&samples);
         assert!((&solved - &pinv * &samples).norm() < cond * 1e-13 * solved.norm());
         let c = DMatrix::from_fn(2, 40, |i, j| if j % 3 == i { 1.0 } else { 0.0 });
-        assert!((solver.pinv_rows(&c) - &c * &pinv).norm() < cond * 1e-14 * pinv.norm());
+        let rows = solver.pinv_rows(&sparse_rows(&c));
+        assert!((rows - &c * &pinv).norm() < cond * 1e-14 * pinv.norm());
         let sv = a.singular_values();
         let expected = sv.max() / sv.min();
         assert!((cond / expected - 1.0).abs() < 1e-8, "{cond} vs {expected}");

@@ -16,6 +16,7 @@ use crate::phases::PhaseSequence;
 
 pub use blocks::{BlockCgls, MAX_ITERATIONS, TOLERANCE};
 pub use dense::DenseQr;
+pub(crate) use dense::normal_inverse_diagonal;
 pub(crate) use operator::WIDTH;
 
 /// Unknowns above which [`SolverChoice::Auto`] solves iteratively: the crossing point of
