@@ -1,12 +1,9 @@
 //! End-to-end tests of `bbi exact` and of the sweep's exact stage.
 
-use std::fs::File;
-
 use arrow_array::{Array, BooleanArray, Float64Array, UInt64Array};
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 use serde_json::Value;
 
-use crate::support::{SMOKE, bbi, path_str, run_ok, scratch, text};
+use crate::support::{SMOKE, bbi, column, path_str, run_ok, scratch, text};
 
 /// The JSON object of `bbi exact args --format json`, checked to be one line.
 fn json(args: &[&str]) -> Value {
@@ -105,24 +102,6 @@ fn bad_input_is_refused_before_any_work() {
         assert!(err.contains(flag), "{args:?}: {err}");
         assert_eq!(err.lines().count(), 1, "{err}");
     }
-}
-
-fn column<T: Array + Clone + 'static>(dir: &std::path::Path, name: &str) -> T {
-    let file = File::open(dir.join("points.parquet")).unwrap();
-    let batch = ParquetRecordBatchReaderBuilder::try_new(file)
-        .unwrap()
-        .build()
-        .unwrap()
-        .next()
-        .unwrap()
-        .unwrap();
-    batch
-        .column_by_name(name)
-        .unwrap()
-        .as_any()
-        .downcast_ref::<T>()
-        .unwrap()
-        .clone()
 }
 
 /// A sweep point's exact columns are what `bbi exact` prints for its parameters and seed.

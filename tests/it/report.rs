@@ -3,7 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::support::{SMOKE, bbi, path_str, run_ok, scratch, text};
+use serde_json::Value;
+
+use crate::support::{SMOKE, bbi, column, path_str, run_ok, scratch, text};
 
 /// The report's context without what differs between runs: the generation time and the
 /// provenance section (folder names, wall times).
@@ -57,6 +59,7 @@ fn assert_complete_self_contained(report: &Path) {
         "leakage",
         "r",
         "mc",
+        "focal",
         "provenance",
     ] {
         assert!(
@@ -166,4 +169,135 @@ fn bad_input_exits_2_with_one_line() {
         "{}",
         text(&out.stderr)
     );
+}
+
+/// A study of bolometers across the focal plane (16 horns, constant shifters, 20 maps).
+const FOCAL_SPEC: &str = r#"
+name = "focal"
+seed = 7
+stages = ["analytic", "mc"]
+ell = { linspace = [40, 200, 5] }
+
+[fixed]
+n_maps = 20
+focal_length_mm = 250
+
+[[zip]]
+bolometer_x_mm = [0, 10, 20, 0]
+bolometer_y_mm = [0, 10, 20, 30]
+"#;
+
+/// Mean over the bins of `bbi mc` at (x, y) of its Ĉ_ℓ over the on-axis run's, per
+/// TT, EE, BB: the focal-plane section's numbers, computed without the sweep or the report.
+fn mc_ratios(seed: &str, on_axis: &[Value], x: &str, y: &str) -> Vec<f64> {
+    let spectra = mc_spectra(seed, x, y);
+    ["TT", "EE", "BB"]
+        .iter()
+        .map(|name| {
+            let ratios: Vec<f64> = spectra
+                .iter()
+                .zip(on_axis)
+                .filter(|(row, _)| row["spectrum"] == *name)
+                .map(|(row, axis)| {
+                    row["cl_rec"].as_f64().unwrap() / axis["cl_rec"].as_f64().unwrap()
+                })
+                .collect();
+            ratios.iter().sum::<f64>() / ratios.len() as f64
+        })
+        .collect()
+}
+
+/// The spectra rows of `bbi mc` for the focal study's instrument at (x, y) mm.
+fn mc_spectra(seed: &str, x: &str, y: &str) -> Vec<Value> {
+    let out = run_ok(&[
+        "mc",
+        "--n-maps",
+        "20",
+        "--focal-length-mm",
+        "250",
+        "--bolometer-x-mm",
+        x,
+        "--bolometer-y-mm",
+        y,
+        "--seed",
+        seed,
+        "--format",
+        "json",
+        "--spectra",
+    ]);
+    let json: Value = serde_json::from_str(&text(&out.stdout)).unwrap();
+    json["spectra"].as_array().unwrap().clone()
+}
+
+#[test]
+fn focal_plane_section_holds_each_bolometer_against_the_on_axis_one() {
+    let base = scratch("focal");
+    let spec = base.join("focal.toml");
+    std::fs::write(&spec, FOCAL_SPEC).unwrap();
+    let results = base.join("results");
+    run_ok(&[
+        "sweep",
+        path_str(&spec),
+        "--out",
+        path_str(&results),
+        "--quiet",
+    ]);
+    let report = base.join("report");
+    run_ok(&[
+        "report",
+        path_str(&results),
+        "--out",
+        path_str(&report),
+        "--dump-context",
+    ]);
+    let ctx: Value =
+        serde_json::from_str(&std::fs::read_to_string(report.join("context.json")).unwrap())
+            .unwrap();
+    let section = ctx["sections"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["id"] == "focal")
+        .expect("focal section");
+    assert!(section["absent"].is_null(), "{section}");
+    let rows = section["tables"][0]["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 4, "{rows:?}");
+    // Every bolometer observes the same skies: the sweep gives them one seed.
+    let seed = column::<arrow_array::UInt64Array>(&results, "seed")
+        .value(0)
+        .to_string();
+    let on_axis = mc_spectra(&seed, "0", "0");
+    let cell = |row: &Value, i: usize| row[i].as_str().unwrap().to_string();
+    let mut theta = Vec::new();
+    for row in rows {
+        let (x, y) = (cell(row, 0), cell(row, 1));
+        theta.push(cell(row, 2).parse::<f64>().unwrap());
+        let shown: Vec<f64> = (3..6).map(|i| cell(row, i).parse().unwrap()).collect();
+        let expected = mc_ratios(&seed, &on_axis, &x, &y);
+        for (s, e) in shown.iter().zip(&expected) {
+            // Four significant digits in the table.
+            assert!(
+                (s / e - 1.0).abs() < 1e-3,
+                "({x}, {y}): {shown:?} vs {expected:?}"
+            );
+        }
+        if (x.as_str(), y.as_str()) == ("0", "0") {
+            assert_eq!(shown, [1.0; 3]);
+        } else {
+            assert!(
+                expected.iter().all(|r| *r < 1.0),
+                "({x}, {y}): {expected:?}"
+            );
+        }
+    }
+    // Sorted by |θ| = |r|/F, shown to three significant digits.
+    let expected_theta = [
+        0.0,
+        200f64.sqrt() / 250.0,
+        800f64.sqrt() / 250.0,
+        30.0 / 250.0,
+    ];
+    for (t, e) in theta.iter().zip(expected_theta) {
+        assert!((t - e).abs() <= 5e-3 * e, "{theta:?} vs {expected_theta:?}");
+    }
 }

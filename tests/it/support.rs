@@ -5,6 +5,9 @@ use std::ops::Deref;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+use arrow_array::Array;
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+
 /// The `bbi` binary under test.
 pub const BBI: &str = env!("CARGO_BIN_EXE_bbi");
 
@@ -34,6 +37,25 @@ pub fn run_ok(args: &[&str]) -> Output {
         text(&out.stderr)
     );
     out
+}
+
+/// Column `name` of the first record batch of `dir`'s `points.parquet`.
+pub fn column<T: Array + Clone + 'static>(dir: &Path, name: &str) -> T {
+    let file = std::fs::File::open(dir.join("points.parquet")).unwrap();
+    let batch = ParquetRecordBatchReaderBuilder::try_new(file)
+        .unwrap()
+        .build()
+        .unwrap()
+        .next()
+        .unwrap()
+        .unwrap();
+    batch
+        .column_by_name(name)
+        .unwrap()
+        .as_any()
+        .downcast_ref::<T>()
+        .unwrap()
+        .clone()
 }
 
 /// Output bytes as text (invalid UTF-8 replaced, so that a failure message still prints).

@@ -21,6 +21,9 @@ pub const N_SUBBANDS: &str = "n_subbands";
 pub const FWHM_DEG: &str = "fwhm_deg";
 pub const PHASE_LAW: &str = "phase_law";
 pub const KERNEL_MODEL: &str = "kernel_model";
+pub const BOLOMETER_X_MM: &str = "bolometer_x_mm";
+pub const BOLOMETER_Y_MM: &str = "bolometer_y_mm";
+pub const FOCAL_LENGTH_MM: &str = "focal_length_mm";
 
 /// Exact-stage columns of `points.parquet` the report reads (`EXACT_SCALARS` names; a
 /// test checks them).
@@ -89,6 +92,9 @@ mod tests {
         assert_eq!(FWHM_DEG, name(P::FwhmDeg));
         assert_eq!(PHASE_LAW, name(P::PhaseLaw));
         assert_eq!(KERNEL_MODEL, name(P::KernelModel));
+        assert_eq!(BOLOMETER_X_MM, name(P::BolometerXMm));
+        assert_eq!(BOLOMETER_Y_MM, name(P::BolometerYMm));
+        assert_eq!(FOCAL_LENGTH_MM, name(P::FocalLengthMm));
         assert_eq!(unit(FWHM_DEG), "deg");
         assert_eq!(default_number(FWHM_DEG), Some(15.0));
         assert!(!is_parameter(LEAKAGE));

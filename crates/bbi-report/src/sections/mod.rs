@@ -3,6 +3,7 @@
 //! several of them share.
 
 mod ell;
+mod focal;
 mod kernels;
 mod leakage;
 mod mc;
@@ -66,6 +67,11 @@ pub(crate) static SECTIONS: &[Entry] = &[
         id: "mc",
         title: "Monte-Carlo validation",
         build: mc::build,
+    },
+    Entry {
+        id: "focal",
+        title: "Focal plane",
+        build: focal::build,
     },
     Entry {
         id: "provenance",

@@ -137,7 +137,7 @@ fn fixture_html_is_complete_and_self_contained() {
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("context.json")).unwrap()).unwrap();
     assert_eq!(json["sweep_name"], "fixture");
-    assert_eq!(json["sections"].as_array().unwrap().len(), 8);
+    assert_eq!(json["sections"].as_array().unwrap().len(), 9);
 }
 
 #[test]
@@ -425,7 +425,7 @@ fn templates_folder_overrides_the_embedded_templates() {
         .unwrap()
         .markdown(&ctx)
         .unwrap();
-    assert_eq!(md, "Custom: fixture has 8 sections\n");
+    assert_eq!(md, "Custom: fixture has 9 sections\n");
     // The files it does not override come from the embedded set.
     let html = Templates::from_dir(&custom).unwrap().html(&ctx, &[]);
     assert!(html.is_err(), "the embedded page needs every figure's SVG");

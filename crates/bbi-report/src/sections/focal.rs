@@ -1,0 +1,262 @@
+//! Focal plane: what the combiner's geometrical phases do to the spectra, bolometer by
+//! bolometer. Every bolometer of a study observes the same skies (its position is not
+//! part of the point's seed), so the ratio of its Monte-Carlo band powers to the on-axis
+//! bolometer's is free of sample variance.
+
+use std::collections::BTreeMap;
+
+use crate::builder::{Builder, MC};
+use crate::columns as c;
+use crate::context::{Section, Table};
+use crate::dataset::{TableKind, num};
+use crate::error::Result;
+use crate::format::sig;
+use crate::plot::{Axis, Plot, Series, Stroke, palette};
+
+/// The spectra compared, in table order.
+const SPECTRA: [&str; 3] = ["TT", "EE", "BB"];
+
+/// One bolometer position of one instrument: its band powers over the on-axis ones.
+#[derive(Debug, Clone, PartialEq)]
+pub(super) struct Position {
+    /// The other swept parameters, "name = value, ..." (empty when only the position
+    /// was swept).
+    pub instrument: String,
+    pub x_mm: f64,
+    pub y_mm: f64,
+    /// |θ| = |r|/F, rad.
+    pub theta_rad: f64,
+    /// Mean over the ℓ bins of Ĉ_ℓ(θ)/Ĉ_ℓ(0), per [`SPECTRA`] entry.
+    pub ratio: [f64; 3],
+}
+
+pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
+    let positions = positions(b)?;
+    if positions.iter().all(|p| p.theta_rad == 0.0) {
+        s.absent = Some(if b.points_run(&MC)? == 0 {
+            b.no_stage_reason(&MC, "focal-plane comparison")?
+        } else {
+            "The Monte-Carlo points hold one bolometer position: sweep bolometer_x_mm or \
+             bolometer_y_mm, 0 included, to see the combiner's geometrical phases."
+                .to_string()
+        });
+        return Ok(());
+    }
+    let first = positions[0].instrument.clone();
+    let shown: Vec<&Position> = positions.iter().filter(|p| p.instrument == first).collect();
+    let caption = format!(
+        "Each marker is one bolometer's Monte-Carlo band powers over the on-axis bolometer's, \
+         averaged over the ℓ bins; both see the same skies, so the ratio carries no sample \
+         variance. Read the power each position loses.{}",
+        if first.is_empty() {
+            String::new()
+        } else {
+            format!(" Instrument: {first}.")
+        }
+    );
+    b.add_figure(s, "ratio", &plot(&shown), caption)?;
+    s.tables.push(table(&positions).collapsed_if_long());
+    s.reading = reading(&positions);
+    Ok(())
+}
+
+/// One Monte-Carlo run: (instrument, x, y and focal length as bits) → spectrum → ℓ as
+/// bits → Ĉ_ℓ.
+type Key = (String, u64, u64, u64);
+type Runs = BTreeMap<Key, BTreeMap<String, BTreeMap<u64, f64>>>;
+
+/// Every completed Monte-Carlo point with a matching on-axis point (same other
+/// parameters), sorted by instrument then |θ|; empty without the columns.
+fn positions(b: &Builder) -> Result<Vec<Position>> {
+    let runs = runs(b)?;
+    let mut out: Vec<Position> = runs
+        .iter()
+        .filter_map(|((name, xb, yb, fb), run)| {
+            let on_axis = runs.get(&(name.clone(), 0.0f64.to_bits(), 0.0f64.to_bits(), *fb))?;
+            let (x, y, f) = (
+                f64::from_bits(*xb),
+                f64::from_bits(*yb),
+                f64::from_bits(*fb),
+            );
+            Some(Position {
+                instrument: name.clone(),
+                x_mm: x,
+                y_mm: y,
+                theta_rad: x.hypot(y) / f,
+                ratio: SPECTRA.map(|sp| mean_ratio(run.get(sp), on_axis.get(sp))),
+            })
+        })
+        .collect();
+    out.sort_by(|a, b| {
+        (&a.instrument, a.theta_rad, a.x_mm, a.y_mm)
+            .partial_cmp(&(&b.instrument, b.theta_rad, b.x_mm, b.y_mm))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    Ok(out)
+}
+
+/// The Monte-Carlo band powers of every completed point, keyed by instrument (the swept
+/// parameters other than the position) and position.
+fn runs(b: &Builder) -> Result<Runs> {
+    let mut runs = Runs::new();
+    if !b.has_column(TableKind::Points, c::BOLOMETER_X_MM)? {
+        return Ok(runs);
+    }
+    let others: Vec<String> = b
+        .grid
+        .axes()
+        .map(|p| p.name.clone())
+        .filter(|n| n != c::BOLOMETER_X_MM && n != c::BOLOMETER_Y_MM)
+        .collect();
+    let mut keep: Vec<&str> = others.iter().map(String::as_str).collect();
+    keep.extend([c::BOLOMETER_X_MM, c::BOLOMETER_Y_MM, c::FOCAL_LENGTH_MM]);
+    let Some(lf) = b.joined_with(TableKind::McSpectra, b.ok_points()?, &keep)? else {
+        return Ok(runs);
+    };
+    let t = TableKind::McSpectra;
+    let df = b.collect(
+        t,
+        lf.with_columns([
+            num(c::ELL),
+            num(c::CL_REC),
+            num(c::BOLOMETER_X_MM),
+            num(c::BOLOMETER_Y_MM),
+            num(c::FOCAL_LENGTH_MM),
+        ]),
+    )?;
+    let columns: Vec<Vec<String>> = others
+        .iter()
+        .map(|n| b.strs(t, &df, n))
+        .collect::<Result<_>>()?;
+    let instrument = |i: usize| -> String {
+        let parts = others.iter().zip(&columns);
+        let parts: Vec<String> = parts.map(|(n, v)| format!("{n} = {}", v[i])).collect();
+        parts.join(", ")
+    };
+    let (x, y, f) = (
+        b.f64s(t, &df, c::BOLOMETER_X_MM)?,
+        b.f64s(t, &df, c::BOLOMETER_Y_MM)?,
+        b.f64s(t, &df, c::FOCAL_LENGTH_MM)?,
+    );
+    let spectrum = b.strs(t, &df, c::SPECTRUM)?;
+    let (ell, cl) = (b.f64s(t, &df, c::ELL)?, b.f64s(t, &df, c::CL_REC)?);
+    for i in 0..df.height() {
+        let key = (
+            instrument(i),
+            x[i].to_bits(),
+            y[i].to_bits(),
+            f[i].to_bits(),
+        );
+        let bins = runs.entry(key).or_default();
+        let bins = bins.entry(spectrum[i].clone()).or_default();
+        bins.insert(ell[i].to_bits(), cl[i]);
+    }
+    Ok(runs)
+}
+
+/// Mean over the bins both hold, with a nonzero on-axis power, of their ratio (NaN,
+/// shown as a dash, when there is none).
+fn mean_ratio(bins: Option<&BTreeMap<u64, f64>>, on_axis: Option<&BTreeMap<u64, f64>>) -> f64 {
+    let (Some(bins), Some(on_axis)) = (bins, on_axis) else {
+        return f64::NAN;
+    };
+    let ratios: Vec<f64> = bins
+        .iter()
+        .filter_map(|(ell, cl)| on_axis.get(ell).filter(|r| **r != 0.0).map(|r| cl / r))
+        .collect();
+    if ratios.is_empty() {
+        f64::NAN
+    } else {
+        ratios.iter().sum::<f64>() / ratios.len() as f64
+    }
+}
+
+/// Band-power ratio against |θ|, one marker series per spectrum.
+fn plot(positions: &[&Position]) -> Plot {
+    let mut plot = Plot::new(
+        "Band power of each bolometer over the on-axis bolometer's",
+        Axis::linear("bolometer direction |θ| = |r|/F (rad)"),
+        Axis::linear("Ĉ_ℓ(θ) / Ĉ_ℓ(0), mean over ℓ bins"),
+    );
+    plot.series = SPECTRA
+        .iter()
+        .enumerate()
+        .map(|(k, name)| {
+            let points = positions.iter().map(|p| (p.theta_rad, p.ratio[k]));
+            let points = points.filter(|pt| pt.1.is_finite()).collect();
+            Series::line(*name, palette(k), Stroke::None, points).with_markers(4)
+        })
+        .collect();
+    plot
+}
+
+/// One row per position; the instrument column only when other parameters were swept.
+fn table(positions: &[Position]) -> Table {
+    let named = positions.iter().any(|p| !p.instrument.is_empty());
+    let columns = [
+        "instrument",
+        "x (mm)",
+        "y (mm)",
+        "|θ| (rad)",
+        "TT",
+        "EE",
+        "BB",
+    ];
+    let mut t = Table::new(
+        "Band power of each bolometer over the on-axis bolometer's (mean over ℓ bins)",
+        &columns[usize::from(!named)..],
+    );
+    for p in positions {
+        let mut row = if named {
+            vec![p.instrument.clone()]
+        } else {
+            Vec::new()
+        };
+        row.extend([sig(p.x_mm, 4), sig(p.y_mm, 4), sig(p.theta_rad, 3)]);
+        row.extend(p.ratio.iter().map(|r| sig(*r, 4)));
+        t.rows.push(row);
+    }
+    t
+}
+
+fn reading(positions: &[Position]) -> String {
+    let farthest = positions
+        .iter()
+        .max_by(|a, b| a.theta_rad.total_cmp(&b.theta_rad))
+        .map_or_else(String::new, |p| {
+            format!(
+                " The farthest bolometer, at |θ| = {} rad, keeps {} of the on-axis TT power, \
+                 {} of EE and {} of BB.",
+                sig(p.theta_rad, 3),
+                sig(p.ratio[0], 3),
+                sig(p.ratio[1], 3),
+                sig(p.ratio[2], 3)
+            )
+        });
+    format!(
+        "A bolometer off the combiner's axis sees every baseline with an extra phase that \
+         grows linearly with frequency. It does not spoil the reconstruction, but it rotates \
+         the kernels: across the band the fringes add coherently only near the direction \
+         they point to, where the primary beam is lower, so off-axis bolometers measure \
+         less power. An estimator that ignores this reads it as a bias.{farthest}"
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bins(values: &[(f64, f64)]) -> BTreeMap<u64, f64> {
+        values.iter().map(|(l, c)| (l.to_bits(), *c)).collect()
+    }
+
+    #[test]
+    fn mean_ratio_averages_the_shared_bins_with_power() {
+        let run = bins(&[(50.0, 1.0), (70.0, 3.0), (90.0, 5.0)]);
+        let axis = bins(&[(50.0, 2.0), (70.0, 4.0), (90.0, 0.0)]);
+        // 90 has no on-axis power: (0.5 + 0.75) / 2.
+        assert!((mean_ratio(Some(&run), Some(&axis)) - 0.625).abs() < 1e-15);
+        assert!(mean_ratio(None, Some(&axis)).is_nan());
+        assert!(mean_ratio(Some(&run), Some(&bins(&[(10.0, 1.0)]))).is_nan());
+    }
+}
