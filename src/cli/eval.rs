@@ -13,7 +13,7 @@ use bbi_results::{P, ParamSet, Value as Param};
 
 use super::args::{BeamScaling, Format, changed_flags, flag};
 use super::usage;
-use bbi_results::schema::ELL_COLUMNS;
+use bbi_results::schema::ELL_RECORD_COLUMNS;
 
 /// Shown by `bbi eval --help`: what the numbers mean.
 const CONVENTIONS: &str = "\
@@ -120,7 +120,7 @@ enum ConventionArg {
 /// Record fields in output order (also the CSV header): `ell`, `n_subbands`, then the
 /// analytic columns of ell.parquet.
 fn fields() -> Vec<&'static str> {
-    let [ell, rest @ ..] = ELL_COLUMNS;
+    let [ell, rest @ ..] = ELL_RECORD_COLUMNS;
     let mut fields = vec![ell, "n_subbands"];
     fields.extend(rest);
     fields

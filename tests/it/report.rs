@@ -176,7 +176,7 @@ const FOCAL_SPEC: &str = r#"
 name = "focal"
 seed = 7
 stages = ["analytic", "mc"]
-ell = { linspace = [40, 200, 5] }
+ell = { linspace = [20, 300, 15] }
 
 [fixed]
 n_maps = 20
@@ -281,8 +281,18 @@ fn focal_plane_section_holds_each_bolometer_against_the_on_axis_one() {
                 "({x}, {y}): {shown:?} vs {expected:?}"
             );
         }
+        // The analytic power kept (Gaussian beams, a flat spectrum, orientations
+        // averaged) follows the Monte-Carlo.
+        let analytic: f64 = cell(row, 6).parse().unwrap();
+        for e in &expected {
+            assert!(
+                (analytic - e).abs() < 0.03,
+                "({x}, {y}): {analytic} vs {expected:?}"
+            );
+        }
         if (x.as_str(), y.as_str()) == ("0", "0") {
             assert_eq!(shown, [1.0; 3]);
+            assert_eq!(analytic, 1.0);
         } else {
             assert!(
                 expected.iter().all(|r| *r < 1.0),

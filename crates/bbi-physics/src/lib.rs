@@ -21,6 +21,8 @@
 //! - continuous design optima of the approximate kernel: [`BandwidthOptimum`] (b*(ℓ)) and
 //!   [`subband_breakeven_ell`] (the ℓ beyond which n sub-bands pay)
 //! - what a design costs in r: [`sigma_r`], [`r_spurious`] and the [`bin_widths`] of ℓ bins
+//! - the power an off-axis bolometer keeps: [`bolometer_power_ratio`] (over baseline
+//!   orientations) and [`bolometer_power_ratio_baseline`]
 //! - [`PhysicsError`]
 //!
 //! ```
@@ -40,6 +42,7 @@ mod chebyshev;
 mod error;
 mod expsum;
 mod fisher;
+mod focal;
 mod kernels;
 mod optimum;
 mod phase;
@@ -53,6 +56,7 @@ pub use bandpass::{Bandpass, BandwidthConvention, GAUSSIAN_CUT, convert_bandwidt
 pub use beam::Beam;
 pub use error::PhysicsError;
 pub use fisher::{bin_widths, r_spurious, sigma_r};
+pub use focal::{bolometer_power_ratio, bolometer_power_ratio_baseline};
 pub use kernels::{
     Uv, beta_gaussian, beta_numerical, beta_refined, eta_closed_form, eta_numerical,
     kappa1_squared_gaussian,

@@ -81,6 +81,8 @@ pub mod col {
     pub const ELL_CENTROID_SHIFT: &str = "ell_centroid_shift";
     /// Bandwidth b* minimizing (0.20/b)·K_sp at the row's ℓ (approximate kernel).
     pub const OPTIMAL_BANDWIDTH: &str = "optimal_bandwidth";
+    /// Power the point's bolometer keeps at the row's ℓ over the on-axis bolometer's.
+    pub const BOLOMETER_POWER_RATIO: &str = "bolometer_power_ratio";
     /// Multipole beyond which the point's n sub-bands cost less than the full band.
     pub const ELL_SUBBAND_BREAKEVEN: &str = "ell_subband_breakeven";
     /// Reference multipole of a kernel profile.
@@ -280,9 +282,10 @@ pub enum Table {
     ExactSpectra,
 }
 
-/// The ℓ-table columns after `point_id`: the analytic quantities of one (point, ℓ)
-/// (all but `optimal_bandwidth` never null).
-pub const ELL_COLUMNS: [&str; 8] = [
+/// The ℓ-table columns after `point_id` that `bbi eval` prints too: the analytic
+/// quantities of one (point, ℓ) (all but `optimal_bandwidth` never null). The table then
+/// has `bolometer_power_ratio`, which depends on the bolometer's position.
+pub const ELL_RECORD_COLUMNS: [&str; 8] = [
     col::ELL,
     col::KAPPA1,
     col::OMEGA_S_SR,
@@ -326,10 +329,13 @@ impl Table {
         let mut all = vec![f(col::POINT_ID, ColumnType::UInt64)];
         match self {
             Self::Points => all.extend(points_columns()),
-            Self::Ell => all.extend(ELL_COLUMNS.iter().map(|n| Column {
-                nullable: *n == col::OPTIMAL_BANDWIDTH,
-                ..f(n, Float64)
-            })),
+            Self::Ell => {
+                all.extend(ELL_RECORD_COLUMNS.iter().map(|n| Column {
+                    nullable: *n == col::OPTIMAL_BANDWIDTH,
+                    ..f(n, Float64)
+                }));
+                all.push(f(col::BOLOMETER_POWER_RATIO, Float64));
+            }
             Self::Kernels => all.extend([
                 f(col::ELL0, Float64),
                 f(col::W_OVER_U0, Float64),

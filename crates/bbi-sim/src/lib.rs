@@ -40,7 +40,7 @@ pub use cost::{
 pub use design::MAX_CONDITION_NUMBER;
 pub use exact::{ExactBin, ExactResult, ExactSummary, Sensitivity, exact};
 pub use focal::{BolometerResult, FocalPlane, FocalPlaneResult, focal_plane, geometric_phase};
-pub use params::{bandpass, instrument, kernel_model};
+pub use params::{bandpass, bolometer_theta_rad, instrument, kernel_model};
 pub use pipeline::{Pipeline, run};
 pub use samples::MapSamples;
 pub use sky::{Sky, Visibilities};

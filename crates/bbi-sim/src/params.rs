@@ -31,6 +31,12 @@ pub fn instrument(p: &ParamSet) -> Result<Instrument, PhysicsError> {
     Ok(inst)
 }
 
+/// The simulated bolometer's direction θ = r/F in rad (x, y) from its focal-plane
+/// position and the combiner's focal length.
+pub fn bolometer_theta_rad(p: &ParamSet) -> [f64; 2] {
+    [P::BolometerXMm, P::BolometerYMm].map(|axis| p.f(axis) / p.f(P::FocalLengthMm))
+}
+
 /// The kernel model of the derived ℓ quantities.
 pub fn kernel_model(p: &ParamSet) -> KernelModel {
     match p.choice(P::KernelModel) {
@@ -73,8 +79,7 @@ impl McConfig {
             uv_step: p.f(P::UvStep),
             auto_terms: p.flag(P::AutoTerms),
             solver: p.choice(P::Solver),
-            bolometer_theta_rad: [P::BolometerXMm, P::BolometerYMm]
-                .map(|axis| p.f(axis) / p.f(P::FocalLengthMm)),
+            bolometer_theta_rad: bolometer_theta_rad(p),
             cl_file: None,
         })
     }

@@ -3,9 +3,12 @@
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::Instant;
 
-use bbi_physics::{KernelModel, PhysicsError, ell_records, kernel_profiles, subband_breakeven_ell};
+use bbi_physics::{
+    KernelModel, PhysicsError, bolometer_power_ratio, ell_records, kernel_profiles,
+    subband_breakeven_ell,
+};
 use bbi_results::{P, ParamSet, Spec};
-use bbi_sim::{McConfig, Sensitivity, instrument, kernel_model};
+use bbi_sim::{McConfig, Sensitivity, bolometer_theta_rad, instrument, kernel_model};
 
 use crate::grid::{Point, matches};
 use crate::store::PointOutcome;
@@ -61,6 +64,7 @@ pub(crate) fn evaluate(spec: &Spec, point: Point) -> PointOutcome {
     let want = wants(spec, &point);
     let mut errors = Vec::new();
     let mut ell = Vec::new();
+    let mut power_kept = Vec::new();
     let mut kernels = Vec::new();
     let mut ell_subband_breakeven = None;
     if spec.runs_analytic() {
@@ -69,6 +73,10 @@ pub(crate) fn evaluate(spec: &Spec, point: Point) -> PointOutcome {
             let inst = instrument(&point)?;
             let model = kernel_model(&point);
             let rows = ell_records(&inst, &spec.ell, &[n], model)?;
+            let [tx, ty] = bolometer_theta_rad(&point);
+            let kept: Vec<f64> = (spec.ell.iter())
+                .map(|&l| bolometer_power_ratio(&inst, l, tx.hypot(ty)))
+                .collect();
             // Defined for the approximate kernel, whose closed forms it follows.
             let breakeven = match model {
                 KernelModel::Approximate => subband_breakeven_ell(&inst, n)?,
@@ -78,10 +86,11 @@ pub(crate) fn evaluate(spec: &Spec, point: Point) -> PointOutcome {
                 (Some(k), true) => kernel_profiles(&inst, &k.ell0, k.n_points)?,
                 _ => Vec::new(),
             };
-            Ok::<_, PhysicsError>((rows, breakeven, k))
+            Ok::<_, PhysicsError>((rows, kept, breakeven, k))
         }) {
-            Ok((rows, breakeven, k)) => {
+            Ok((rows, kept, breakeven, k)) => {
                 ell = rows;
+                power_kept = kept;
                 ell_subband_breakeven = breakeven;
                 kernels = k;
             }
@@ -125,6 +134,7 @@ pub(crate) fn evaluate(spec: &Spec, point: Point) -> PointOutcome {
         error: (!errors.is_empty()).then(|| errors.join("; ")),
         elapsed_s: start.elapsed().as_secs_f64(),
         ell,
+        bolometer_power_ratio: power_kept,
         ell_subband_breakeven,
         kernels,
         mc,

@@ -47,6 +47,9 @@ pub struct PointOutcome {
     pub elapsed_s: f64,
     /// Analytic rows.
     pub ell: Vec<EllRecord>,
+    /// Per analytic row, the power the point's bolometer keeps over the on-axis one's
+    /// ([`bbi_physics::bolometer_power_ratio`]).
+    pub bolometer_power_ratio: Vec<f64>,
     /// The multipole beyond which the point's sub-bands pay (see
     /// [`bbi_physics::subband_breakeven_ell`]; `None` where it is not defined).
     pub ell_subband_breakeven: Option<f64>,
@@ -185,6 +188,8 @@ fn ell_batch(outcomes: &[PointOutcome]) -> RecordBatch {
             .map(|r| r.optimal_bandwidth)
             .collect::<Float64Array>(),
     ));
+    let ratios = outcomes.iter().flat_map(|o| o.bolometer_power_ratio.iter());
+    cols.push(floats(ratios.copied()));
     batch(Table::Ell, cols)
 }
 

@@ -1,9 +1,12 @@
 //! Focal plane: what the combiner's geometrical phases do to the spectra, bolometer by
 //! bolometer. Every bolometer of a study observes the same skies (its position is not
-//! part of the point's seed), so the ratio of its Monte-Carlo band powers to the on-axis
-//! bolometer's is free of sample variance.
+//! part of the point's seed), so sample variance largely cancels in the ratio of its
+//! Monte-Carlo band powers to the on-axis bolometer's; beside it, the analytic power
+//! kept ⟨L⟩ of `ell.parquet` and the K_sp it implies.
 
 use std::collections::BTreeMap;
+
+use polars::prelude::*;
 
 use crate::builder::{Builder, MC};
 use crate::columns as c;
@@ -28,6 +31,10 @@ pub(super) struct Position {
     pub theta_rad: f64,
     /// Mean over the ℓ bins of Ĉ_ℓ(θ)/Ĉ_ℓ(0), per [`SPECTRA`] entry.
     pub ratio: [f64; 3],
+    /// The analytic ⟨L⟩ of `ell.parquet` at the same bins' ℓ, averaged (NaN without it).
+    pub analytic: f64,
+    /// K_sp/⟨L⟩ at the reference ℓ: the noise term of ΔC_ℓ (NaN without it).
+    pub k_sp_kept: f64,
 }
 
 pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
@@ -46,8 +53,9 @@ pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
     let shown: Vec<&Position> = positions.iter().filter(|p| p.instrument == first).collect();
     let caption = format!(
         "Each marker is one bolometer's Monte-Carlo band powers over the on-axis bolometer's, \
-         averaged over the ℓ bins; both see the same skies, so the ratio carries no sample \
-         variance. Read the power each position loses.{}",
+         averaged over the ℓ bins; both see the same skies, so sample variance largely \
+         cancels. The dashed line is the analytic power kept, ⟨L⟩ of ell.parquet at the same \
+         bins (those inside the study's ℓ grid). Read the power each position loses.{}",
         if first.is_empty() {
             String::new()
         } else {
@@ -55,7 +63,8 @@ pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
         }
     );
     b.add_figure(s, "ratio", &plot(&shown), caption)?;
-    s.tables.push(table(&positions).collapsed_if_long());
+    s.tables
+        .push(table(&positions, b.ref_ell).collapsed_if_long());
     s.reading = reading(&positions);
     Ok(())
 }
@@ -64,26 +73,40 @@ pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
 /// bits → Ĉ_ℓ.
 type Key = (String, u64, u64, u64);
 type Runs = BTreeMap<Key, BTreeMap<String, BTreeMap<u64, f64>>>;
+/// The point id of each run.
+type Ids = BTreeMap<Key, String>;
+/// Per point id: (ℓ, ⟨L⟩, K_sp) of its `ell.parquet` rows in increasing ℓ.
+type Analytic = BTreeMap<String, Vec<(f64, f64, f64)>>;
 
 /// Every completed Monte-Carlo point with a matching on-axis point (same other
 /// parameters), sorted by instrument then |θ|; empty without the columns.
 fn positions(b: &Builder) -> Result<Vec<Position>> {
-    let runs = runs(b)?;
+    let (runs, ids) = runs(b)?;
+    let analytic = analytic_rows(b)?;
     let mut out: Vec<Position> = runs
         .iter()
-        .filter_map(|((name, xb, yb, fb), run)| {
+        .filter_map(|(key, run)| {
+            let (name, xb, yb, fb) = key;
             let on_axis = runs.get(&(name.clone(), 0.0f64.to_bits(), 0.0f64.to_bits(), *fb))?;
             let (x, y, f) = (
                 f64::from_bits(*xb),
                 f64::from_bits(*yb),
                 f64::from_bits(*fb),
             );
+            let rows = ids.get(key).and_then(|id| analytic.get(id));
+            let bins = run.get(SPECTRA[0]);
             Some(Position {
                 instrument: name.clone(),
                 x_mm: x,
                 y_mm: y,
                 theta_rad: x.hypot(y) / f,
                 ratio: SPECTRA.map(|sp| mean_ratio(run.get(sp), on_axis.get(sp))),
+                analytic: rows
+                    .zip(bins)
+                    .map_or(f64::NAN, |(r, bins)| mean_at(r, bins)),
+                k_sp_kept: rows
+                    .zip(b.ref_ell)
+                    .map_or(f64::NAN, |(r, ell)| k_sp_kept_at(r, ell)),
             })
         })
         .collect();
@@ -96,11 +119,11 @@ fn positions(b: &Builder) -> Result<Vec<Position>> {
 }
 
 /// The Monte-Carlo band powers of every completed point, keyed by instrument (the swept
-/// parameters other than the position) and position.
-fn runs(b: &Builder) -> Result<Runs> {
-    let mut runs = Runs::new();
+/// parameters other than the position) and position, and each run's point id.
+fn runs(b: &Builder) -> Result<(Runs, Ids)> {
+    let (mut runs, mut ids) = (Runs::new(), Ids::new());
     if !b.has_column(TableKind::Points, c::BOLOMETER_X_MM)? {
-        return Ok(runs);
+        return Ok((runs, ids));
     }
     let others: Vec<String> = b
         .grid
@@ -111,7 +134,7 @@ fn runs(b: &Builder) -> Result<Runs> {
     let mut keep: Vec<&str> = others.iter().map(String::as_str).collect();
     keep.extend([c::BOLOMETER_X_MM, c::BOLOMETER_Y_MM, c::FOCAL_LENGTH_MM]);
     let Some(lf) = b.joined_with(TableKind::McSpectra, b.ok_points()?, &keep)? else {
-        return Ok(runs);
+        return Ok((runs, ids));
     };
     let t = TableKind::McSpectra;
     let df = b.collect(
@@ -138,7 +161,7 @@ fn runs(b: &Builder) -> Result<Runs> {
         b.f64s(t, &df, c::BOLOMETER_Y_MM)?,
         b.f64s(t, &df, c::FOCAL_LENGTH_MM)?,
     );
-    let spectrum = b.strs(t, &df, c::SPECTRUM)?;
+    let (spectrum, point) = (b.strs(t, &df, c::SPECTRUM)?, b.strs(t, &df, c::POINT_ID)?);
     let (ell, cl) = (b.f64s(t, &df, c::ELL)?, b.f64s(t, &df, c::CL_REC)?);
     for i in 0..df.height() {
         let key = (
@@ -147,11 +170,70 @@ fn runs(b: &Builder) -> Result<Runs> {
             y[i].to_bits(),
             f[i].to_bits(),
         );
+        ids.insert(key.clone(), point[i].clone());
         let bins = runs.entry(key).or_default();
         let bins = bins.entry(spectrum[i].clone()).or_default();
         bins.insert(ell[i].to_bits(), cl[i]);
     }
-    Ok(runs)
+    Ok((runs, ids))
+}
+
+/// The analytic rows of every point (empty for results without the column).
+fn analytic_rows(b: &Builder) -> Result<Analytic> {
+    let mut out = Analytic::new();
+    let t = TableKind::Ell;
+    if !b.has_column(t, c::BOLOMETER_POWER_RATIO)? {
+        return Ok(out);
+    }
+    let Some(lf) = b.ds.scan(t)? else {
+        return Ok(out);
+    };
+    let df = b.collect(
+        t,
+        lf.select([
+            col(c::POINT_ID),
+            num(c::ELL),
+            num(c::BOLOMETER_POWER_RATIO),
+            num(c::K_SP),
+        ])
+        .sort([c::POINT_ID, c::ELL], SortMultipleOptions::default()),
+    )?;
+    let point = b.strs(t, &df, c::POINT_ID)?;
+    let (ell, kept) = (
+        b.f64s(t, &df, c::ELL)?,
+        b.f64s(t, &df, c::BOLOMETER_POWER_RATIO)?,
+    );
+    let k_sp = b.f64s(t, &df, c::K_SP)?;
+    for i in 0..df.height() {
+        let rows = out.entry(point[i].clone()).or_default();
+        rows.push((ell[i], kept[i], k_sp[i]));
+    }
+    Ok(out)
+}
+
+/// ⟨L⟩ interpolated linearly in ℓ at each of the run's bins inside the analytic ℓ grid,
+/// averaged (NaN when none is inside).
+fn mean_at(rows: &[(f64, f64, f64)], bins: &BTreeMap<u64, f64>) -> f64 {
+    let at = |ell: f64| {
+        let i = rows.partition_point(|r| r.0 < ell);
+        if i == 0 || i == rows.len() {
+            return rows.get(i).filter(|r| r.0 == ell).map(|r| r.1);
+        }
+        let ((l0, k0, _), (l1, k1, _)) = (rows[i - 1], rows[i]);
+        Some(k0 + (k1 - k0) * (ell - l0) / (l1 - l0))
+    };
+    let values: Vec<f64> = bins.keys().filter_map(|&l| at(f64::from_bits(l))).collect();
+    if values.is_empty() {
+        return f64::NAN;
+    }
+    values.iter().sum::<f64>() / values.len() as f64
+}
+
+/// K_sp/⟨L⟩ on the analytic row at `ell` (the reference ℓ, a grid value).
+fn k_sp_kept_at(rows: &[(f64, f64, f64)], ell: f64) -> f64 {
+    rows.iter()
+        .find(|r| r.0 == ell)
+        .map_or(f64::NAN, |&(_, kept, k_sp)| k_sp / kept)
 }
 
 /// Mean over the bins both hold, with a nonzero on-axis power, of their ratio (NaN,
@@ -171,28 +253,48 @@ fn mean_ratio(bins: Option<&BTreeMap<u64, f64>>, on_axis: Option<&BTreeMap<u64, 
     }
 }
 
-/// Band-power ratio against |θ|, one marker series per spectrum.
+/// Band-power ratio against |θ|, one marker series per spectrum, the analytic ⟨L⟩ as a
+/// line.
 fn plot(positions: &[&Position]) -> Plot {
     let mut plot = Plot::new(
         "Band power of each bolometer over the on-axis bolometer's",
         Axis::linear("bolometer direction |θ| = |r|/F (rad)"),
         Axis::linear("Ĉ_ℓ(θ) / Ĉ_ℓ(0), mean over ℓ bins"),
     );
+    let finite = |points: Vec<(f64, f64)>| points.into_iter().filter(|p| p.1.is_finite()).collect();
     plot.series = SPECTRA
         .iter()
         .enumerate()
         .map(|(k, name)| {
-            let points = positions.iter().map(|p| (p.theta_rad, p.ratio[k]));
-            let points = points.filter(|pt| pt.1.is_finite()).collect();
-            Series::line(*name, palette(k), Stroke::None, points).with_markers(4)
+            let points = positions
+                .iter()
+                .map(|p| (p.theta_rad, p.ratio[k]))
+                .collect();
+            let label = format!("{name}, Monte-Carlo");
+            Series::line(label, palette(k), Stroke::None, finite(points)).with_markers(4)
         })
         .collect();
+    let analytic: Vec<(f64, f64)> = finite(
+        positions
+            .iter()
+            .map(|p| (p.theta_rad, p.analytic))
+            .collect(),
+    );
+    if !analytic.is_empty() {
+        let label = "analytic ⟨L⟩ (Gaussian beam, flat spectrum)";
+        plot.series
+            .push(Series::line(label, palette(3), Stroke::Dashed, analytic));
+    }
     plot
 }
 
 /// One row per position; the instrument column only when other parameters were swept.
-fn table(positions: &[Position]) -> Table {
+fn table(positions: &[Position], ref_ell: Option<f64>) -> Table {
     let named = positions.iter().any(|p| !p.instrument.is_empty());
+    let k_sp = format!(
+        "K_sp/⟨L⟩ at ℓ = {}",
+        ref_ell.map_or_else(|| "—".to_string(), |l| sig(l, 4))
+    );
     let columns = [
         "instrument",
         "x (mm)",
@@ -201,9 +303,12 @@ fn table(positions: &[Position]) -> Table {
         "TT",
         "EE",
         "BB",
+        "analytic ⟨L⟩",
+        &k_sp,
     ];
     let mut t = Table::new(
-        "Band power of each bolometer over the on-axis bolometer's (mean over ℓ bins)",
+        "Band power of each bolometer over the on-axis bolometer's (mean over the Monte-Carlo \
+         ℓ bins), the analytic ⟨L⟩ at the same bins and what it does to K_sp",
         &columns[usize::from(!named)..],
     );
     for p in positions {
@@ -214,6 +319,7 @@ fn table(positions: &[Position]) -> Table {
         };
         row.extend([sig(p.x_mm, 4), sig(p.y_mm, 4), sig(p.theta_rad, 3)]);
         row.extend(p.ratio.iter().map(|r| sig(*r, 4)));
+        row.extend([sig(p.analytic, 4), sig(p.k_sp_kept, 4)]);
         t.rows.push(row);
     }
     t
@@ -226,11 +332,13 @@ fn reading(positions: &[Position]) -> String {
         .map_or_else(String::new, |p| {
             format!(
                 " The farthest bolometer, at |θ| = {} rad, keeps {} of the on-axis TT power, \
-                 {} of EE and {} of BB.",
+                 {} of EE and {} of BB (analytic: {}); its K_sp at the reference ℓ becomes {}.",
                 sig(p.theta_rad, 3),
                 sig(p.ratio[0], 3),
                 sig(p.ratio[1], 3),
-                sig(p.ratio[2], 3)
+                sig(p.ratio[2], 3),
+                sig(p.analytic, 3),
+                sig(p.k_sp_kept, 3)
             )
         });
     format!(
@@ -238,7 +346,9 @@ fn reading(positions: &[Position]) -> String {
          grows linearly with frequency. It does not spoil the reconstruction, but it rotates \
          the kernels: across the band the fringes add coherently only near the direction \
          they point to, where the primary beam is lower, so off-axis bolometers measure \
-         less power. An estimator that ignores this reads it as a bias.{farthest}"
+         less power. An estimator that ignores this reads it as a bias; one that corrects \
+         for it divides the noise term of ΔC_ℓ by the power kept ⟨L⟩, i.e. K_sp becomes \
+         K_sp/⟨L⟩.{farthest}"
     )
 }
 

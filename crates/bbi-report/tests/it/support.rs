@@ -518,6 +518,7 @@ fn ell_df(pts: &[Pt]) -> DataFrame {
         }
     }
     let [ell, k1, om_s, ksp, ksb, ineff, shift] = cols;
+    let n_rows = ell.len();
     let b_star: Vec<Option<f64>> = pts
         .iter()
         .filter(|p| p.ok())
@@ -527,6 +528,8 @@ fn ell_df(pts: &[Pt]) -> DataFrame {
         "point_id" => id, "ell" => ell, "kappa1" => k1, "omega_s_sr" => om_s, "k_sp" => ksp,
         "k_sp_subband" => ksb, "subband_inefficiency" => ineff, "ell_centroid_shift" => shift,
         "optimal_bandwidth" => b_star,
+        // Every fixture point is on the axis.
+        "bolometer_power_ratio" => vec![1.0; n_rows],
     )
     .unwrap()
 }
