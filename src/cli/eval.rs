@@ -118,7 +118,7 @@ enum ConventionArg {
 }
 
 /// Record fields in output order (also the CSV header): `ell`, `n_subbands`, then the
-/// analytic columns of ell.parquet.
+/// analytic columns of ell.parquet that do not depend on the bolometer's position.
 fn fields() -> Vec<&'static str> {
     let [ell, rest @ ..] = ELL_RECORD_COLUMNS;
     let mut fields = vec![ell, "n_subbands"];

@@ -268,7 +268,7 @@ fn focal_plane_section_holds_each_bolometer_against_the_on_axis_one() {
         .to_string();
     let on_axis = mc_spectra(&seed, "0", "0");
     let cell = |row: &Value, i: usize| row[i].as_str().unwrap().to_string();
-    let mut theta = Vec::new();
+    let (mut theta, mut k_sp) = (Vec::new(), Vec::new());
     for row in rows {
         let (x, y) = (cell(row, 0), cell(row, 1));
         theta.push(cell(row, 2).parse::<f64>().unwrap());
@@ -286,10 +286,11 @@ fn focal_plane_section_holds_each_bolometer_against_the_on_axis_one() {
         let analytic: f64 = cell(row, 6).parse().unwrap();
         for e in &expected {
             assert!(
-                (analytic - e).abs() < 0.03,
+                (analytic - e).abs() < 0.02,
                 "({x}, {y}): {analytic} vs {expected:?}"
             );
         }
+        k_sp.push(cell(row, 7).parse::<f64>().unwrap());
         if (x.as_str(), y.as_str()) == ("0", "0") {
             assert_eq!(shown, [1.0; 3]);
             assert_eq!(analytic, 1.0);
@@ -300,6 +301,8 @@ fn focal_plane_section_holds_each_bolometer_against_the_on_axis_one() {
             );
         }
     }
+    // Correcting for the lost power raises the noise term: K_sp/⟨L⟩ grows with |θ|.
+    assert!(k_sp.windows(2).all(|w| w[1] > w[0]), "{k_sp:?}");
     // Sorted by |θ| = |r|/F, shown to three significant digits.
     let expected_theta = [
         0.0,

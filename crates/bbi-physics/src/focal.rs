@@ -32,12 +32,14 @@ struct Pairs {
 
 impl Pairs {
     /// Nodes on composite Gauss–Legendre panels no wider than the overlap's e-folding
-    /// width in Δx, 1/(a√(πΩ/2)), nor than a quarter turn of the phase at `t_max`.
+    /// width in Δx, 1/(a√(πΩ_max/2)), nor than a quarter turn of the phase at `t_max`
+    /// (and at most the band's panel limit). Ω_max is the beam at the band's lower edge
+    /// (a Gaussian's at 6σ), or at x = 0.05 if that is lower: below, a diffraction-limited
+    /// beam would need ever finer panels for nodes that carry no weight.
     fn new(instrument: &Instrument, u_len: f64, t_max: f64) -> Self {
         let beam = &instrument.beam;
-        // The largest Ω_x over the band, at its lowest frequency.
         let (lowest, _) = instrument.bandpass.support(GAUSSIAN_CUT);
-        let omega_max = beam.omega_at(lowest.max(1e-3)).max(beam.omega_sr);
+        let omega_max = beam.omega_at(lowest.max(0.05)).max(beam.omega_sr);
         let overlap_width = 1.0 / (u_len * (PI * omega_max / 2.0).sqrt());
         let panel = overlap_width.min(0.5 * PI / t_max).min(0.1);
         let nodes = instrument.bandpass.integration_nodes(panel);
@@ -48,9 +50,11 @@ impl Pairs {
                 let (o1, o2) = (beam.omega_at(x), beam.omega_at(x2));
                 let reduced = o1 * o2 / (o1 + o2);
                 let d = x - x2;
+                // Nodes increase, and (x − x')²·Ω_xΩ_x'/(Ω_x + Ω_x') grows with x' > x
+                // for a fixed or a diffraction-limited beam: no later pair is kept.
                 let exponent = PI * a2 * d * d * reduced;
                 if exponent > OVERLAP_CUT {
-                    continue;
+                    break;
                 }
                 let twice = if j == 0 { 1.0 } else { 2.0 };
                 delta.push(d);

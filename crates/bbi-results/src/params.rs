@@ -230,7 +230,8 @@ impl DefaultValue {
 pub enum Stage {
     /// The analytic layer (and the MC, which shares the instrument).
     Analytic,
-    /// The Monte-Carlo only.
+    /// The Monte-Carlo (the bolometer's position also sets the analytic power kept of
+    /// `ell.parquet`, which `bbi eval` does not print).
     Mc,
     /// The exact stage only (its sensitivity model).
     Exact,
@@ -524,7 +525,7 @@ pub static PARAMS: &[ParamDef] = &[
         allowed: float(-1000.0, 1000.0, false, false),
         unit: "mm",
         stage: Stage::Mc,
-        doc: "focal-plane position of the simulated bolometer along the array's x axis; its direction x/F sets the geometrical phases 2π (ν/ν0) u·θ of the combiner (0: on the axis; the exact stage models the on-axis bolometer only; not part of the point's seed, so every bolometer sees the same skies)",
+        doc: "focal-plane position of the simulated bolometer along the array's x axis; its direction x/F sets the geometrical phases 2π (ν/ν0) u·θ of the combiner (0: on the axis; the exact stage models the on-axis bolometer only; sets bolometer_power_ratio of ell.parquet; not part of the point's seed, so every bolometer sees the same skies)",
     },
     ParamDef {
         name: "bolometer_y_mm",

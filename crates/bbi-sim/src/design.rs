@@ -161,15 +161,20 @@ impl Layout {
             .chain(band_factor.iter().copied().map(Some))
             .collect();
         let trig = TrigTable::new(phi0, max_delta, &factors);
+        let row_of = |kind: &ColumnKind| kind.sub_band.map_or(0, |m| m + 1);
+        let mut used = vec![false; factors.len()];
+        for kind in &kinds {
+            used[row_of(kind)] = true;
+        }
         let mut gammas = vec![[0.0; 8]; factors.len()];
         for k in 0..n_d {
             for term in seq.sample(k) {
                 let c = term.class as usize;
-                for (row, g) in gammas.iter_mut().enumerate() {
+                for (row, g) in gammas.iter_mut().enumerate().filter(|(row, _)| used[*row]) {
                     *g = gamma(term.delta.map(|d| trig.sin_cos(row, d)));
                 }
                 for (j, kind) in kinds.iter().enumerate() {
-                    let g = &gammas[kind.sub_band.map_or(0, |m| m + 1)];
+                    let g = &gammas[row_of(kind)];
                     a[(k, self.class_column(c, j))] += term.weight * g[kind.component];
                 }
             }
@@ -188,8 +193,7 @@ impl Layout {
 }
 
 /// sin and cos of φ0·δ (·f) for every integer difference δ ∈ [−max, max], one row per
-/// phase factor: a design matrix needs a few hundred of them, not four per term and
-/// column. The angle is formed as in the per-term formula, so the entries are the same
+/// phase factor: a design matrix needs a few hundred of them, not 4(1 + n_vsb) per term. The angle is formed as in the per-term formula, so the entries are the same
 /// to the last bit.
 struct TrigTable {
     max_delta: i32,

@@ -4,8 +4,8 @@ use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::Instant;
 
 use bbi_physics::{
-    KernelModel, PhysicsError, bolometer_power_ratio, ell_records, kernel_profiles,
-    subband_breakeven_ell,
+    EllRecord, KernelModel, KernelProfileRow, PhysicsError, bolometer_power_ratio, ell_records,
+    kernel_profiles, subband_breakeven_ell,
 };
 use bbi_results::{P, ParamSet, Spec};
 use bbi_sim::{McConfig, Sensitivity, bolometer_theta_rad, instrument, kernel_model};
@@ -58,42 +58,53 @@ fn guarded<T, E: std::fmt::Display>(f: impl FnOnce() -> Result<T, E>) -> Result<
     }
 }
 
+/// What the analytic stage computes for one point.
+#[derive(Default)]
+struct Analytic {
+    ell: Vec<EllRecord>,
+    /// Per row of `ell`, the power the bolometer keeps.
+    power_kept: Vec<f64>,
+    breakeven: Option<f64>,
+    kernels: Vec<KernelProfileRow>,
+}
+
+/// The ℓ rows, the power kept, the sub-band break-even and (if `kernels`) the kernel
+/// profiles of one point.
+fn analytic_stage(spec: &Spec, point: &Point, kernels: bool) -> Result<Analytic, PhysicsError> {
+    let n = point.count(P::NSubbands) as u32;
+    let inst = instrument(point)?;
+    let model = kernel_model(point);
+    let ell = ell_records(&inst, &spec.ell, &[n], model)?;
+    let [tx, ty] = bolometer_theta_rad(point);
+    let power_kept = (ell.iter())
+        .map(|r| bolometer_power_ratio(&inst, r.ell, tx.hypot(ty)))
+        .collect();
+    // Defined for the approximate kernel, whose closed forms it follows.
+    let breakeven = match model {
+        KernelModel::Approximate => subband_breakeven_ell(&inst, n)?,
+        KernelModel::Refined => None,
+    };
+    let kernels = match (&spec.kernels, kernels) {
+        (Some(k), true) => kernel_profiles(&inst, &k.ell0, k.n_points)?,
+        _ => Vec::new(),
+    };
+    Ok(Analytic {
+        ell,
+        power_kept,
+        breakeven,
+        kernels,
+    })
+}
+
 /// Runs every stage of `spec` on one point; errors are recorded, not returned.
 pub(crate) fn evaluate(spec: &Spec, point: Point) -> PointOutcome {
     let start = Instant::now();
     let want = wants(spec, &point);
     let mut errors = Vec::new();
-    let mut ell = Vec::new();
-    let mut power_kept = Vec::new();
-    let mut kernels = Vec::new();
-    let mut ell_subband_breakeven = None;
+    let mut analytic = Analytic::default();
     if spec.runs_analytic() {
-        let n = point.count(P::NSubbands) as u32;
-        match guarded(|| {
-            let inst = instrument(&point)?;
-            let model = kernel_model(&point);
-            let rows = ell_records(&inst, &spec.ell, &[n], model)?;
-            let [tx, ty] = bolometer_theta_rad(&point);
-            let kept: Vec<f64> = (spec.ell.iter())
-                .map(|&l| bolometer_power_ratio(&inst, l, tx.hypot(ty)))
-                .collect();
-            // Defined for the approximate kernel, whose closed forms it follows.
-            let breakeven = match model {
-                KernelModel::Approximate => subband_breakeven_ell(&inst, n)?,
-                KernelModel::Refined => None,
-            };
-            let k = match (&spec.kernels, want.kernels) {
-                (Some(k), true) => kernel_profiles(&inst, &k.ell0, k.n_points)?,
-                _ => Vec::new(),
-            };
-            Ok::<_, PhysicsError>((rows, kept, breakeven, k))
-        }) {
-            Ok((rows, kept, breakeven, k)) => {
-                ell = rows;
-                power_kept = kept;
-                ell_subband_breakeven = breakeven;
-                kernels = k;
-            }
+        match guarded(|| analytic_stage(spec, &point, want.kernels)) {
+            Ok(a) => analytic = a,
             Err(e) => errors.push(format!("analytic: {e}")),
         }
     }
@@ -133,10 +144,10 @@ pub(crate) fn evaluate(spec: &Spec, point: Point) -> PointOutcome {
         exact_run: want.exact,
         error: (!errors.is_empty()).then(|| errors.join("; ")),
         elapsed_s: start.elapsed().as_secs_f64(),
-        ell,
-        bolometer_power_ratio: power_kept,
-        ell_subband_breakeven,
-        kernels,
+        ell: analytic.ell,
+        bolometer_power_ratio: analytic.power_kept,
+        ell_subband_breakeven: analytic.breakeven,
+        kernels: analytic.kernels,
         mc,
         exact,
         singular_condition_number,

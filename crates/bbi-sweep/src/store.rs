@@ -47,8 +47,8 @@ pub struct PointOutcome {
     pub elapsed_s: f64,
     /// Analytic rows.
     pub ell: Vec<EllRecord>,
-    /// Per analytic row, the power the point's bolometer keeps over the on-axis one's
-    /// ([`bbi_physics::bolometer_power_ratio`]).
+    /// Per row of `ell`, at its ℓ, the power the point's bolometer keeps over the
+    /// on-axis one's ([`bbi_physics::bolometer_power_ratio`]).
     pub bolometer_power_ratio: Vec<f64>,
     /// The multipole beyond which the point's sub-bands pay (see
     /// [`bbi_physics::subband_breakeven_ell`]; `None` where it is not defined).

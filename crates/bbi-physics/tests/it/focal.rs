@@ -1,6 +1,7 @@
 //! The power an off-axis bolometer keeps against independent computations: the Gaussian
-//! band's closed form, its orientation mean through the Bessel function I0, and for a
-//! top-hat band a one-dimensional integral over the band's autocorrelation.
+//! band's closed form, its orientation mean through the Bessel function I0, for a
+//! top-hat band a one-dimensional integral over the band's autocorrelation, and for a
+//! diffraction-limited beam the kernel itself integrated over a uv grid.
 
 use std::f64::consts::PI;
 
@@ -49,7 +50,7 @@ fn gaussian_band_matches_its_closed_form_and_the_beam_limit() {
     }
     // Long baselines keep the primary beam's attenuation exp(−θ²/σ_b²), Ω = 2πσ_b².
     let sigma_b2 = inst.beam.omega_sr / (2.0 * PI);
-    let got = bolometer_power_ratio_baseline(&inst, 1e4, 0.05);
+    let got = bolometer_power_ratio_baseline(&inst, 2000.0, 0.05);
     assert!(
         (got / (-0.05f64.powi(2) / sigma_b2).exp() - 1.0).abs() < 1e-3,
         "{got}"
@@ -119,5 +120,54 @@ fn top_hat_band_matches_the_autocorrelation_integral() {
             let s = (t * b / 2.0).sin() / (t * b / 2.0);
             assert!((got - s * s).abs() < 2e-3, "{got} vs sinc² {}", s * s);
         }
+    }
+}
+
+#[test]
+fn diffraction_limited_beam_matches_a_brute_force_kernel_integral() {
+    // ∫|β̃_θ|² d²w with β̃_θ(w) = Σ_f w_f Ω_f e^{−πΩ_f|w − x_f u|²} e^{i t x_f}, Ω_f = Ω/x_f²,
+    // summed on a uv grid (the band by a 400-node midpoint rule): no pair kernel.
+    let b = 0.3;
+    let inst = Instrument {
+        beam: Beam::from_fwhm_deg(13.0, true).unwrap(),
+        ..instrument(Bandpass::top_hat(b).unwrap())
+    };
+    let n = 400;
+    let nodes: Vec<(f64, f64)> = (0..n)
+        .map(|f| {
+            let x = 1.0 - b / 2.0 + (f64::from(f) + 0.5) * b / f64::from(n);
+            (x, inst.beam.omega_at(x))
+        })
+        .collect();
+    let reach = 5.0 / (PI * inst.beam.omega_at(1.0 + b / 2.0)).sqrt();
+    let h = 0.2;
+    for (a, theta) in [(2.0, 0.4), (5.0, 0.1)] {
+        let t = 2.0 * PI * a * theta;
+        let power = |t: f64| {
+            let mut sum = 0.0;
+            let mut w_par = a * (1.0 - b / 2.0) - reach;
+            while w_par < a * (1.0 + b / 2.0) + reach {
+                let mut w_perp = -reach;
+                while w_perp < reach {
+                    let (mut re, mut im) = (0.0, 0.0);
+                    for &(x, omega) in &nodes {
+                        let d2 = (w_par - x * a).powi(2) + w_perp * w_perp;
+                        let amp = omega * (-PI * omega * d2).exp();
+                        re += amp * (t * x).cos();
+                        im += amp * (t * x).sin();
+                    }
+                    sum += re * re + im * im;
+                    w_perp += h;
+                }
+                w_par += h;
+            }
+            sum
+        };
+        let want = power(t) / power(0.0);
+        let got = bolometer_power_ratio_baseline(&inst, a, theta);
+        assert!(
+            (got / want - 1.0).abs() < 1e-5,
+            "a {a} θ {theta}: {got} vs {want}"
+        );
     }
 }

@@ -42,8 +42,12 @@ pub(super) fn build(b: &mut Builder, s: &mut Section) -> Result<()> {
     if positions.iter().all(|p| p.theta_rad == 0.0) {
         s.absent = Some(if b.points_run(&MC)? == 0 {
             b.no_stage_reason(&MC, "focal-plane comparison")?
+        } else if positions.is_empty() {
+            "No Monte-Carlo point off the combiner's axis has an on-axis point with the same \
+             other parameters to compare with: add bolometer_x_mm = bolometer_y_mm = 0."
+                .to_string()
         } else {
-            "The Monte-Carlo points hold one bolometer position: sweep bolometer_x_mm or \
+            "Every Monte-Carlo point holds the on-axis bolometer: sweep bolometer_x_mm or \
              bolometer_y_mm, 0 included, to see the combiner's geometrical phases."
                 .to_string()
         });
@@ -111,9 +115,12 @@ fn positions(b: &Builder) -> Result<Vec<Position>> {
         })
         .collect();
     out.sort_by(|a, b| {
-        (&a.instrument, a.theta_rad, a.x_mm, a.y_mm)
-            .partial_cmp(&(&b.instrument, b.theta_rad, b.x_mm, b.y_mm))
-            .unwrap_or(std::cmp::Ordering::Equal)
+        let numbers = |p: &Position| [p.theta_rad, p.x_mm, p.y_mm];
+        let (na, nb) = (numbers(a), numbers(b));
+        let order = na.iter().zip(&nb).map(|(x, y)| x.total_cmp(y));
+        a.instrument
+            .cmp(&b.instrument)
+            .then(order.fold(std::cmp::Ordering::Equal, std::cmp::Ordering::then))
     });
     Ok(out)
 }
@@ -343,7 +350,8 @@ fn reading(positions: &[Position]) -> String {
         });
     format!(
         "A bolometer off the combiner's axis sees every baseline with an extra phase that \
-         grows linearly with frequency. It does not spoil the reconstruction, but it rotates \
+         grows linearly with frequency. With achromatic shifters and the monochromatic \
+         matrix it does not spoil the reconstruction (docs/physics.md), but it rotates \
          the kernels: across the band the fringes add coherently only near the direction \
          they point to, where the primary beam is lower, so off-axis bolometers measure \
          less power. An estimator that ignores this reads it as a bias; one that corrects \
@@ -358,6 +366,18 @@ mod tests {
 
     fn bins(values: &[(f64, f64)]) -> BTreeMap<u64, f64> {
         values.iter().map(|(l, c)| (l.to_bits(), *c)).collect()
+    }
+
+    #[test]
+    fn analytic_rows_are_interpolated_at_the_bins_inside_the_grid() {
+        // (ℓ, ⟨L⟩, K_sp) on a grid 100, 200, 300.
+        let rows = [(100.0, 0.9, 1.2), (200.0, 0.7, 1.5), (300.0, 0.5, 2.0)];
+        // 150 → 0.8, 300 → 0.5 (a grid point), 350 is outside and left out.
+        let got = mean_at(&rows, &bins(&[(150.0, 1.0), (300.0, 1.0), (350.0, 1.0)]));
+        assert!((got - 0.65).abs() < 1e-15, "{got}");
+        assert!(mean_at(&rows, &bins(&[(50.0, 1.0)])).is_nan());
+        assert!((k_sp_kept_at(&rows, 200.0) - 1.5 / 0.7).abs() < 1e-15);
+        assert!(k_sp_kept_at(&rows, 250.0).is_nan());
     }
 
     #[test]

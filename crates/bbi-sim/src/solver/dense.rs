@@ -252,6 +252,19 @@ mod tests {
     }
 
     #[test]
+    fn normal_inverse_diagonal_is_that_of_the_inverse_normal_matrix() {
+        let a = tall(200, 12, 1.0);
+        let inverse = (a.transpose() * &a).try_inverse().unwrap();
+        let diagonal = normal_inverse_diagonal(&a).unwrap();
+        for (i, d) in diagonal.iter().enumerate() {
+            assert!((d / inverse[(i, i)] - 1.0).abs() < 1e-10, "{i}: {d}");
+        }
+        let mut singular = a.clone();
+        singular.set_column(3, &a.column(0));
+        assert!(normal_inverse_diagonal(&singular).is_none());
+    }
+
+    #[test]
     fn rank_deficient_matrix_is_rejected() {
         let mut a = DMatrix::from_fn(10, 3, |i, j| ((i * 7 + j * 3) % 5) as f64);
         a.set_column(2, &(a.column(0) * 2.0));
