@@ -93,8 +93,8 @@ impl McConfig {
         };
         let bytes = shared + solver_bytes;
         // Seconds per unit of work, fitted to `bbi mc` on 16, 36 and 64 horns (monochromatic
-        // and 5 sub-bands, 1 and 41 maps) on one core of the 2-core machine under load; the
-        // model is within a factor 2 of every one of them (docs/physics.md, §Cost model).
+        // and 5 sub-bands, 1 and 41 maps) on one core of the 2-core machine; the model is
+        // within a factor 2 of every one of them (docs/physics.md, §Cost model).
         // The iterative solver's terms: the class blocks' QR, and per map its passes over
         // the terms (two solves of about 50 iterations, each one A and one Aᵀ), fitted
         // to 64 and 144 horns.
@@ -121,13 +121,13 @@ impl McConfig {
         } else {
             (
                 1.5e-10 * n_unknowns * n_unknowns * (n_samples + n_unknowns),
-                1.6e-9 * n_samples * n_unknowns,
+                2e-10 * n_samples * n_unknowns,
             )
         };
         let setup =
             1e-3 + 5e-8 * sky_entries + 2e-8 * n_samples * terms_per_sample * n_sub + solver_setup;
         let per_map =
-            2e-4 + 4e-9 * sky_entries + 1.2e-8 * n_samples * terms_per_sample + solver_per_map;
+            2e-4 + 2.5e-9 * sky_entries + 5e-9 * n_samples * terms_per_sample + solver_per_map;
         let core_seconds = setup + maps * per_map;
         Cost {
             bytes,
@@ -155,7 +155,7 @@ impl McConfig {
             1.4
         };
         let seconds = 1e-10 * 4.0 * setup.n_samples * setup.n_unknowns * e.rows
-            + 1.6e-10 * 12.0 * e.rows * setup.n_samples * setup.terms_per_sample
+            + 0.9e-10 * 12.0 * e.rows * setup.n_samples * setup.terms_per_sample
             + 4e-11 * 12.0 * e.rows * setup.sky_entries * per_run
             + 1.5e-10 * 40.0 * e.rows * setup.sky_entries / 35.0;
         Cost {
