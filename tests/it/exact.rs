@@ -89,6 +89,21 @@ fn bad_input_is_refused_before_any_work() {
             "--net-bi-20-uk-sqrt-s",
         ),
         (&["--observing-time-s", "0"][..], "--observing-time-s"),
+        // QUBIC's full instrument: the whole exact need (32 GiB), not only the design
+        // matrix the Monte-Carlo would refuse first (10 GiB).
+        (
+            &[
+                "--n-horns",
+                "400",
+                "--horn-spacing-lambda",
+                "6",
+                "--phase-law",
+                "linear",
+                "--n-subbands",
+                "5",
+            ][..],
+            "--n-horns",
+        ),
         (&["--imager-fwhm-deg", "nan"][..], "--imager-fwhm-deg"),
     ] {
         let out = bbi(&[&["exact"], args].concat());
@@ -101,6 +116,15 @@ fn bad_input_is_refused_before_any_work() {
         let err = text(&out.stderr);
         assert!(err.contains(flag), "{args:?}: {err}");
         assert_eq!(err.lines().count(), 1, "{err}");
+        if args.contains(&"400") {
+            let gib: f64 = err
+                .split("about ")
+                .nth(1)
+                .and_then(|t| t.split(" GiB").next())
+                .and_then(|n| n.parse().ok())
+                .unwrap_or_else(|| panic!("{err}"));
+            assert!(gib > 20.0, "{err}");
+        }
     }
 }
 

@@ -166,6 +166,12 @@ impl McConfig {
 
     /// Checks every parameter that can be checked without building the instrument.
     pub fn validate(&self) -> Result<(), SimError> {
+        self.validate_parameters()?;
+        self.validate_cost()
+    }
+
+    /// Every parameter and their combinations, before any cost is estimated.
+    fn validate_parameters(&self) -> Result<(), SimError> {
         self.validate_array()?;
         self.validate_scalars()?;
         self.validate_responses()?;
@@ -175,7 +181,7 @@ impl McConfig {
         if self.n_maps == 0 {
             return Err(config_error("n_maps", 0, "must be ≥ 1"));
         }
-        self.validate_cost()
+        Ok(())
     }
 
     /// [`Self::validate`] for an exact evaluation, whose cost does not depend on `n_maps`.
@@ -199,7 +205,8 @@ impl McConfig {
             n_maps: 1,
             ..self.clone()
         }
-        .validate()?;
+        .validate_parameters()?;
+        // The exact cost holds the Monte-Carlo setup's: one check names the whole need.
         self.validate_exact_cost()
     }
 
