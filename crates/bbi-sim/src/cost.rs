@@ -106,17 +106,20 @@ impl McConfig {
         } else {
             2.0
         };
+        // One block of conjugate gradients per map and solve; a noisy run adds one block
+        // per class for its broadband noise covariance, measured at half a map block's
+        // cost (36 and 64 horns).
+        let block_pass = 0.65e-9 * 2.0 * ITERATIONS * n_samples * terms_per_sample;
+        let covariance_blocks = if self.net_uk_sqrt_s.is_some() {
+            0.5 * n_classes * crate::solver::WIDTH as f64
+        } else {
+            0.0
+        };
         let (solver_setup, solver_per_map) = if iterative {
             (
                 1.5e-10 * 2.0 * n_samples * per_class * per_class * n_classes
-                    + 0.65e-9
-                        * 2.0
-                        * solves
-                        * ITERATIONS
-                        * n_samples
-                        * terms_per_sample
-                        * (blocks - maps),
-                0.65e-9 * 2.0 * solves * ITERATIONS * n_samples * terms_per_sample,
+                    + block_pass * (solves * (blocks - maps) + covariance_blocks),
+                block_pass * solves,
             )
         } else {
             (

@@ -72,12 +72,12 @@ fn ratio(num: f64, den: f64) -> f64 {
 }
 
 impl Estimates<'_> {
-    fn noise_power(&self, c: usize, coeff: [f64; 3]) -> f64 {
-        noise_power(self.layout, self.solver, self.noise_sigma, c, coeff)
-    }
-
     /// Per class: Ĉ = (⟨|V̂|²⟩_maps − N)/W_β, W_β = E|V|²/C(ℓ_β), for TT, EE, BB.
-    fn class_estimates(&self, rec: &[Vec<Complex64>; 3]) -> Vec<[Option<ClassEstimate>; 3]> {
+    fn class_estimates(
+        &self,
+        rec: &[Vec<Complex64>; 3],
+        noise: &[NoiseCovariance],
+    ) -> Vec<[Option<ClassEstimate>; 3]> {
         let n_maps = rec[0].len() / self.classes.len();
         self.classes
             .iter()
@@ -103,7 +103,9 @@ impl Estimates<'_> {
                         })
                         .sum::<f64>()
                         / n_maps as f64;
-                    let noise = self.noise_power(c, coeff);
+                    let noise = noise
+                        .get(c)
+                        .map_or(0.0, |cov| noise_power(cov, self.noise_sigma, coeff));
                     let weight = power / cl_in;
                     Some(ClassEstimate {
                         cl_in,
@@ -129,7 +131,13 @@ impl Estimates<'_> {
         let leak = total(truth, &rec.intensity, |_, r| pol_power(r));
         let rec_pol = total(truth, &clean, |_, r| pol_power(r));
 
-        let per_class = self.class_estimates(&noisy_stokes(&clean, &rec.noise));
+        let noise = noise_covariances(
+            self.layout,
+            self.solver,
+            self.classes.len(),
+            self.noise_sigma,
+        );
+        let per_class = self.class_estimates(&noisy_stokes(&clean, &rec.noise), &noise);
         let spectra = self.binned_spectra(&per_class, n_maps);
         McResult {
             summary: McSummary {
@@ -145,7 +153,7 @@ impl Estimates<'_> {
                 vis_rel_err_i: ratio(err_i, power_i).sqrt(),
                 vis_rel_err_pol: ratio(err_pol, power_pol).sqrt(),
                 pol_power_bias: ratio(rec_pol, power_pol),
-                sigma_vis_uk_sr: self.mean_sigma_vis(),
+                sigma_vis_uk_sr: self.mean_sigma_vis(&noise),
                 solver: String::new(),
                 solver_iterations: 0,
                 solver_residual: 0.0,
@@ -216,24 +224,15 @@ impl Estimates<'_> {
     }
 
     /// Noise rms of the broadband ReV_I unknown, averaged over classes (0 when noise-free).
-    fn mean_sigma_vis(&self) -> f64 {
-        if self.noise_sigma > 0.0 {
-            let n = self.classes.len();
-            (0..n)
-                .map(|c| {
-                    let cols: Vec<(usize, f64)> = self
-                        .layout
-                        .broadband_columns(c, 0)
-                        .into_iter()
-                        .map(|col| (col, 1.0))
-                        .collect();
-                    self.noise_sigma * self.solver.variance_of(&cols).sqrt()
-                })
-                .sum::<f64>()
-                / n as f64
-        } else {
-            0.0
+    fn mean_sigma_vis(&self, noise: &[NoiseCovariance]) -> f64 {
+        if noise.is_empty() {
+            return 0.0;
         }
+        let sum: f64 = noise
+            .iter()
+            .map(|cov| self.noise_sigma * cov[0][0].sqrt())
+            .sum();
+        sum / noise.len() as f64
     }
 }
 
@@ -253,29 +252,43 @@ pub(crate) fn bin_ranges(classes: &[BaselineClass]) -> Vec<std::ops::Range<usize
     bins
 }
 
-/// σ_s² × the noise variance of Re + Im of a broadband visibility combination Σ_s a_s V_s
-/// (a over Stokes I, Q, U) of class `c`, from the diagonal blocks of (AᵀA)⁻¹.
-pub(crate) fn noise_power(
+/// Noise covariance per σ_s² of a class's broadband components, Re and Im of V_I, V_Q,
+/// V_U in the layout's component order (2 s + part).
+pub(crate) type NoiseCovariance = [[f64; 6]; 6];
+
+/// Per class, the [`NoiseCovariance`] of its six broadband components, from one solve of
+/// the six together; empty when noise-free (`noise_sigma` = 0).
+pub(crate) fn noise_covariances(
     layout: &Layout,
     solver: &Solver,
+    n_classes: usize,
     noise_sigma: f64,
-    c: usize,
-    coeff: [f64; 3],
-) -> f64 {
+) -> Vec<NoiseCovariance> {
     if noise_sigma == 0.0 {
-        return 0.0;
+        return Vec::new();
     }
-    let part = |re_im: usize| {
-        let combination: Vec<(usize, f64)> = (0..3)
-            .filter(|&s| coeff[s] != 0.0)
-            .flat_map(|s| {
-                layout
-                    .broadband_columns(c, 2 * s + re_im)
-                    .into_iter()
-                    .map(move |col| (col, coeff[s]))
-            })
-            .collect();
-        solver.variance_of(&combination)
+    (0..n_classes)
+        .map(|c| {
+            let combinations: Vec<Vec<(usize, f64)>> = (0..6)
+                .map(|e| {
+                    let cols = layout.broadband_columns(c, e).into_iter();
+                    cols.map(|col| (col, 1.0)).collect()
+                })
+                .collect();
+            let cov = solver.covariance_of(&combinations);
+            std::array::from_fn(|k| std::array::from_fn(|l| cov[k][l]))
+        })
+        .collect()
+}
+
+/// σ_s² × the noise variance of Re + Im of a broadband visibility combination Σ_s a_s V_s
+/// (a over Stokes I, Q, U) of a class with noise covariance `cov`.
+pub(crate) fn noise_power(cov: &NoiseCovariance, noise_sigma: f64, coeff: [f64; 3]) -> f64 {
+    let part = |re_im: usize| -> f64 {
+        let terms = (0..3).flat_map(|s| (0..3).map(move |t| (s, t)));
+        terms
+            .map(|(s, t)| coeff[s] * coeff[t] * cov[2 * s + re_im][2 * t + re_im])
+            .sum()
     };
     noise_sigma * noise_sigma * (part(0) + part(1))
 }

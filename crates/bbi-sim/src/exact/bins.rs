@@ -4,7 +4,7 @@
 use bbi_physics::{Beam, SensitivityInputs};
 
 use crate::SimError;
-use crate::estimate::{bin_ranges, noise_power};
+use crate::estimate::{bin_ranges, noise_covariances, noise_power};
 use crate::exact::moments::{ClassMoments, Parts};
 use crate::exact::noise::Penalties;
 use crate::exact::{ExactBin, ExactResult, ExactSummary, Sensitivity};
@@ -84,6 +84,12 @@ fn ell_bins(
     let widths = bbi_physics::bin_widths(&ells)?;
     let bandpass = &pipeline.config.bandpass;
     let n_horns = pipeline.config.n_horns as f64;
+    let covariances = noise_covariances(
+        &pipeline.layout,
+        &pipeline.solver,
+        classes.len(),
+        pipeline.noise_sigma,
+    );
     ranges
         .iter()
         .zip(ells.iter().zip(&widths))
@@ -94,13 +100,10 @@ fn ell_bins(
             let power = |c: usize, f: &dyn Fn(&ClassMoments) -> f64| f(&moments[c]) / kernel(c);
             let noise = |coeff: &dyn Fn(usize) -> [f64; 3]| {
                 mean(&|c| {
-                    noise_power(
-                        &pipeline.layout,
-                        &pipeline.solver,
-                        pipeline.noise_sigma,
-                        c,
-                        coeff(c),
-                    ) / kernel(c)
+                    let power = covariances
+                        .get(c)
+                        .map_or(0.0, |cov| noise_power(cov, pipeline.noise_sigma, coeff(c)));
+                    power / kernel(c)
                 })
             };
             let angle = |c: usize| (2.0 * classes[c].angle()).sin_cos();

@@ -220,37 +220,69 @@ impl BlockCgls {
         Ok((out, convergence))
     }
 
-    /// cᵀ(AᵀA)⁻¹c for a combination c of unknowns, as gᵀ(ÃᵀÃ)⁻¹g with g = Mᵀc by
-    /// conjugate gradients; error when they do not converge.
-    pub fn variance_of(&self, combination: &[(usize, f64)]) -> Result<f64, SimError> {
-        let mut c = vec![[0.0; 1]; self.operator.n_unknowns()];
-        for &(i, v) in combination {
-            c[i][0] += v;
+    /// The Gram matrix b_kᵀ(AᵀA)⁻¹b_l of up to [`WIDTH`] combinations b_k of unknowns
+    /// (their noise covariances per σ_s²), as g_kᵀ(ÃᵀÃ)⁻¹g_l with g = Mᵀb: conjugate
+    /// gradients on every combination at once, one column each, so a class's six broadband
+    /// components cost one block of iterations; error when one does not converge.
+    pub fn covariance_of(
+        &self,
+        combinations: &[Vec<(usize, f64)>],
+    ) -> Result<Vec<Vec<f64>>, SimError> {
+        assert!(combinations.len() <= WIDTH, "at most {WIDTH} combinations");
+        let mut c = vec![[0.0; WIDTH]; self.operator.n_unknowns()];
+        for (k, combination) in combinations.iter().enumerate() {
+            for &(i, v) in combination {
+                c[i][k] += v;
+            }
         }
         let g = self.precondition_transpose(&c);
-        let mut z = vec![[0.0; 1]; g.len()];
+        let mut z = vec![[0.0; WIDTH]; g.len()];
         let mut r = g.clone();
         let mut p = r.clone();
-        let rr0 = dot(&r)[0];
+        let rr0 = dot(&r);
         let mut rr = rr0;
+        // A zero column (a padded slot) is converged from the start.
+        let active = |rr: &[f64; WIDTH], w: usize| rr[w] > TOLERANCE * TOLERANCE * rr0[w];
         let mut iterations = 0;
-        while rr > TOLERANCE * TOLERANCE * rr0 {
+        while (0..WIDTH).any(|w| active(&rr, w)) {
             if iterations == MAX_ITERATIONS {
-                return Err(not_converged(iterations, (rr / rr0).sqrt()));
+                let worst = (0..WIDTH).filter(|&w| active(&rr, w));
+                let residual = worst.map(|w| (rr[w] / rr0[w]).sqrt()).fold(0.0, f64::max);
+                return Err(not_converged(iterations, residual));
             }
             iterations += 1;
             let q = self.normal(&p);
-            let alpha = rr / dot_pair(&p, &q)[0];
-            axpy(&mut z, [alpha], &p);
-            axpy(&mut r, [-alpha], &q);
-            let next = dot(&r)[0];
-            let beta = next / rr;
+            let pq = dot_pair(&p, &q);
+            let alpha: [f64; WIDTH] = std::array::from_fn(|w| {
+                if active(&rr, w) && pq[w] > 0.0 {
+                    rr[w] / pq[w]
+                } else {
+                    0.0
+                }
+            });
+            axpy(&mut z, alpha, &p);
+            axpy(&mut r, alpha.map(|a| -a), &q);
+            let next = dot(&r);
+            // A column that stopped keeps p = r, which no longer changes.
+            let beta: [f64; WIDTH] = std::array::from_fn(|w| {
+                if alpha[w] == 0.0 {
+                    0.0
+                } else {
+                    next[w] / rr[w]
+                }
+            });
             rr = next;
             for (pi, ri) in p.iter_mut().zip(&r) {
-                pi[0] = ri[0] + beta * pi[0];
+                for w in 0..WIDTH {
+                    pi[w] = ri[w] + beta[w] * pi[w];
+                }
             }
         }
-        Ok(dot_pair(&g, &z)[0])
+        let n = combinations.len();
+        let entry = |k: usize, l: usize| g.iter().zip(&z).map(|(gi, zi)| gi[k] * zi[l]).sum();
+        Ok((0..n)
+            .map(|k| (0..n).map(|l| entry(k, l)).collect())
+            .collect())
     }
 
     /// CGLS, then one more on the residual b − A x₀ it leaves: y's rounding error, small
@@ -573,6 +605,34 @@ mod tests {
                 (lhs - rhs).abs() < 1e-10 * lhs.abs().max(rhs.abs()),
                 "{kind:?}: {lhs} vs {rhs}"
             );
+        }
+    }
+
+    #[test]
+    fn noise_covariance_is_that_of_the_dense_inverse_normal_matrix() {
+        let (layout, seq, phi0, factor) = setup(Reconstruction::Extended, true);
+        let a = layout.design_matrix(&seq, phi0, &factor);
+        let inverse = (a.transpose() * &a).try_inverse().unwrap();
+        let solver = BlockCgls::new(layout, &seq, phi0, &factor, 9).unwrap();
+        // Six combinations of a few unknowns each (overlapping), as a class's components.
+        let combinations: Vec<Vec<(usize, f64)>> = (0..6)
+            .map(|k| vec![(k, 1.0), (k + 7, -0.5), (3 * k + 1, pseudo(k, 1))])
+            .collect();
+        let got = solver.covariance_of(&combinations).unwrap();
+        for (k, ck) in combinations.iter().enumerate() {
+            for (l, cl) in combinations.iter().enumerate() {
+                let inverse = &inverse;
+                let want: f64 = ck
+                    .iter()
+                    .flat_map(|&(i, u)| cl.iter().map(move |&(j, v)| u * v * inverse[(i, j)]))
+                    .sum();
+                let scale = (got[k][k] * got[l][l]).sqrt();
+                assert!(
+                    (got[k][l] - want).abs() < 1e-8 * scale,
+                    "({k}, {l}): {} vs {want}",
+                    got[k][l]
+                );
+            }
         }
     }
 }

@@ -106,19 +106,22 @@ impl DenseQr {
         })
     }
 
-    /// (AᵀA)⁻¹ quadratic form cᵀ(AᵀA)⁻¹c = |R⁻ᵀc|² of a linear combination `c` of
-    /// unknowns given as (index, coefficient) pairs: its noise variance per unit σ_s².
-    pub fn variance_of(&self, combination: &[(usize, f64)]) -> f64 {
+    /// The Gram matrix b_kᵀ(AᵀA)⁻¹b_l = (R⁻ᵀb_k)·(R⁻ᵀb_l) of linear combinations b_k of
+    /// unknowns given as (index, coefficient) pairs: their noise covariances per unit σ_s².
+    pub fn covariance_of(&self, combinations: &[Vec<(usize, f64)>]) -> Vec<Vec<f64>> {
         let n = self.r_inv.ncols();
-        (0..n)
-            .map(|col| {
-                let v: f64 = combination
-                    .iter()
-                    .map(|&(row, c)| c * self.r_inv[(row, col)])
-                    .sum();
-                v * v
+        let projected: Vec<Vec<f64>> = combinations
+            .iter()
+            .map(|c| {
+                (0..n)
+                    .map(|col| c.iter().map(|&(row, w)| w * self.r_inv[(row, col)]).sum())
+                    .collect()
             })
-            .sum()
+            .collect();
+        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum();
+        (projected.iter())
+            .map(|a| projected.iter().map(|b| dot(a, b)).collect())
+            .collect()
     }
 }
 
@@ -243,12 +246,23 @@ mod tests {
         let solver = DenseQr::new(&a).unwrap();
         let inverse = (a.transpose() * &a).try_inverse().unwrap();
         for i in 0..12 {
-            let v = solver.variance_of(&[(i, 1.0)]);
+            let v = solver.covariance_of(&[vec![(i, 1.0)]])[0][0];
             assert!((v / inverse[(i, i)] - 1.0).abs() < 1e-8, "{i}: {v}");
         }
-        let v = solver.variance_of(&[(0, 1.0), (3, -2.0)]);
+        let c = solver.covariance_of(&[vec![(0, 1.0), (3, -2.0)], vec![(5, 1.0)]]);
         let expected = inverse[(0, 0)] + 4.0 * inverse[(3, 3)] - 4.0 * inverse[(0, 3)];
-        assert!((v / expected - 1.0).abs() < 1e-8, "{v} vs {expected}");
+        assert!(
+            (c[0][0] / expected - 1.0).abs() < 1e-8,
+            "{} vs {expected}",
+            c[0][0]
+        );
+        let cross = inverse[(0, 5)] - 2.0 * inverse[(3, 5)];
+        assert!(
+            (c[0][1] - cross).abs() < 1e-8 * expected,
+            "{} vs {cross}",
+            c[0][1]
+        );
+        assert_eq!(c[0][1], c[1][0]);
     }
 
     #[test]

@@ -103,13 +103,21 @@ impl Solver {
         }
     }
 
-    /// cᵀ(AᵀA)⁻¹c of a combination of unknowns: its noise variance per unit σ_s² (NaN,
-    /// which the finite checks of every result refuse, if the iteration fails).
-    pub fn variance_of(&self, combination: &[(usize, f64)]) -> f64 {
+    /// b_kᵀ(AᵀA)⁻¹b_l of up to [`WIDTH`] combinations of unknowns: their noise covariances
+    /// per unit σ_s² (NaN, which the finite checks of every result refuse, if the
+    /// iteration fails).
+    pub fn covariance_of(&self, combinations: &[Vec<(usize, f64)>]) -> Vec<Vec<f64>> {
         match self {
-            Self::Dense(d) => d.variance_of(combination),
-            Self::Iterative(i) => i.variance_of(combination).unwrap_or(f64::NAN),
+            Self::Dense(d) => d.covariance_of(combinations),
+            Self::Iterative(i) => i
+                .covariance_of(combinations)
+                .unwrap_or_else(|_| vec![vec![f64::NAN; combinations.len()]; combinations.len()]),
         }
+    }
+
+    /// cᵀ(AᵀA)⁻¹c of one combination of unknowns: its noise variance per unit σ_s².
+    pub fn variance_of(&self, combination: &[(usize, f64)]) -> f64 {
+        self.covariance_of(&[combination.to_vec()])[0][0]
     }
 
     /// The dense factorization, which the exact engine needs.
