@@ -102,7 +102,9 @@ fn bad_input_is_refused_before_any_work() {
                 "--n-subbands",
                 "5",
             ][..],
-            "--n-horns",
+            // The setup and the node-basis weights are within 2% of each other there,
+            // so the parameter blamed is not pinned; the size is.
+            "GiB of memory",
         ),
         (&["--imager-fwhm-deg", "nan"][..], "--imager-fwhm-deg"),
     ] {

@@ -221,7 +221,7 @@ impl BlockCgls {
     }
 
     /// The Gram matrix b_kᵀ(AᵀA)⁻¹b_l of up to [`WIDTH`] combinations b_k of unknowns
-    /// (their noise covariances per σ_s²), as g_kᵀ(ÃᵀÃ)⁻¹g_l with g = Mᵀb: conjugate
+    /// (their noise covariances per σ_s²), as g_kᵀ(ÃᵀÃ)⁻¹g_l with g = S Mᵀ Tᵀ b: conjugate
     /// gradients on every combination at once, one column each, so a class's six broadband
     /// components cost one block of iterations; error when one does not converge.
     pub fn covariance_of(
@@ -619,6 +619,9 @@ mod tests {
             .map(|k| vec![(k, 1.0), (k + 7, -0.5), (3 * k + 1, pseudo(k, 1))])
             .collect();
         let got = solver.covariance_of(&combinations).unwrap();
+        // Each column runs its own conjugate gradients: alone, it gives the same variance.
+        let alone = solver.covariance_of(&combinations[2..3]).unwrap();
+        assert_eq!(alone[0][0], got[2][2]);
         for (k, ck) in combinations.iter().enumerate() {
             for (l, cl) in combinations.iter().enumerate() {
                 let inverse = &inverse;
