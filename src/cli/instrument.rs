@@ -114,28 +114,16 @@ pub struct InstrumentArgs {
     /// combiner's axis). Its direction r/F sets the geometrical phases 2π (ν/ν0) u·r/F
     /// that rotate each baseline's visibilities; `bbi exact` models the on-axis
     /// bolometer only.
-    #[arg(
-        long,
-        value_name = "MM",
-        allow_hyphen_values = true,
-        default_value_t = 0.0
-    )]
+    #[arg(long, value_name = "MM", allow_hyphen_values = true,
+          default_value_t = ParamSet::defaults().f(P::BolometerXMm))]
     pub(super) bolometer_x_mm: f64,
     /// See --bolometer-x-mm.
-    #[arg(
-        long,
-        value_name = "MM",
-        allow_hyphen_values = true,
-        default_value_t = 0.0
-    )]
+    #[arg(long, value_name = "MM", allow_hyphen_values = true,
+          default_value_t = ParamSet::defaults().f(P::BolometerYMm))]
     pub(super) bolometer_y_mm: f64,
     /// Focal length F of the beam combiner in mm (> 0; QUBIC: 300).
-    #[arg(
-        long,
-        value_name = "MM",
-        allow_hyphen_values = true,
-        default_value_t = 300.0
-    )]
+    #[arg(long, value_name = "MM", allow_hyphen_values = true,
+          default_value_t = ParamSet::defaults().f(P::FocalLengthMm))]
     pub(super) focal_length_mm: f64,
     /// CAMB `*_lensedCls.dat` / `*_scalCls.dat` input spectra [default: embedded WMAP-5].
     #[arg(long, value_name = "PATH")]

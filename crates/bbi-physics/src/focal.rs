@@ -28,6 +28,8 @@ const OVERLAP_CUT: f64 = 40.0;
 struct Pairs {
     delta: Vec<f64>,
     weight: Vec<f64>,
+    /// Σ W, the power on the axis.
+    total: f64,
 }
 
 impl Pairs {
@@ -61,7 +63,12 @@ impl Pairs {
                 weight.push(twice * w * w2 * reduced * (-exponent).exp());
             }
         }
-        Self { delta, weight }
+        let total = weight.iter().sum();
+        Self {
+            delta,
+            weight,
+            total,
+        }
     }
 
     /// Σ W cos(tΔ) / Σ W.
@@ -72,7 +79,7 @@ impl Pairs {
             .zip(&self.weight)
             .map(|(d, w)| w * (t * d).cos())
             .sum();
-        kept / self.weight.iter().sum::<f64>()
+        kept / self.total
     }
 
     /// The largest |Δx| of a pair.

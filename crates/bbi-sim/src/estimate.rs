@@ -256,8 +256,8 @@ pub(crate) fn bin_ranges(classes: &[BaselineClass]) -> Vec<std::ops::Range<usize
 /// V_U in the layout's component order (2 s + part).
 pub(crate) type NoiseCovariance = [[f64; 6]; 6];
 
-/// Per class, the [`NoiseCovariance`] of its six broadband components, from one solve of
-/// the six together; empty when noise-free (`noise_sigma` = 0).
+/// Per class, the [`NoiseCovariance`] of its broadband components; empty when noise-free
+/// (`noise_sigma` = 0).
 pub(crate) fn noise_covariances(
     layout: &Layout,
     solver: &Solver,
@@ -268,17 +268,25 @@ pub(crate) fn noise_covariances(
         return Vec::new();
     }
     (0..n_classes)
-        .map(|c| {
-            let combinations: Vec<Vec<(usize, f64)>> = (0..6)
-                .map(|e| {
-                    let cols = layout.broadband_columns(c, e).into_iter();
-                    cols.map(|col| (col, 1.0)).collect()
-                })
-                .collect();
-            let cov = solver.covariance_of(&combinations);
-            std::array::from_fn(|k| std::array::from_fn(|l| cov[k][l]))
-        })
+        .map(|c| class_noise_covariance(layout, solver, c))
         .collect()
+}
+
+/// The [`NoiseCovariance`] of class `c`'s six broadband components, from one solve of the
+/// six together.
+pub(crate) fn class_noise_covariance(
+    layout: &Layout,
+    solver: &Solver,
+    c: usize,
+) -> NoiseCovariance {
+    let combinations: Vec<Vec<(usize, f64)>> = (0..6)
+        .map(|e| {
+            let cols = layout.broadband_columns(c, e).into_iter();
+            cols.map(|col| (col, 1.0)).collect()
+        })
+        .collect();
+    let cov = solver.covariance_of(&combinations);
+    std::array::from_fn(|k| std::array::from_fn(|l| cov[k][l]))
 }
 
 /// σ_s² × the noise variance of Re + Im of a broadband visibility combination Σ_s a_s V_s

@@ -115,12 +115,10 @@ fn positions(b: &Builder) -> Result<Vec<Position>> {
         })
         .collect();
     out.sort_by(|a, b| {
-        let numbers = |p: &Position| [p.theta_rad, p.x_mm, p.y_mm];
-        let (na, nb) = (numbers(a), numbers(b));
-        let order = na.iter().zip(&nb).map(|(x, y)| x.total_cmp(y));
-        a.instrument
-            .cmp(&b.instrument)
-            .then(order.fold(std::cmp::Ordering::Equal, std::cmp::Ordering::then))
+        (a.instrument.cmp(&b.instrument))
+            .then(a.theta_rad.total_cmp(&b.theta_rad))
+            .then(a.x_mm.total_cmp(&b.x_mm))
+            .then(a.y_mm.total_cmp(&b.y_mm))
     });
     Ok(out)
 }

@@ -3,8 +3,9 @@
 
 use crate::Reconstruction;
 use crate::design::Layout;
+use crate::estimate::class_noise_covariance;
 use crate::pipeline::Pipeline;
-use crate::solver::{Solver, normal_inverse_diagonal};
+use crate::solver::normal_inverse_diagonal;
 
 /// Noise penalties (variance ratios) of one configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,22 +45,17 @@ pub(crate) fn penalties(pipeline: &Pipeline) -> Penalties {
                 .collect()
         })
     };
-    let broadband = |solver: &Solver, layout: &Layout, components: &[usize]| {
-        mean_variance(n, components, |c, e| {
-            let cols: Vec<(usize, f64)> = layout
-                .broadband_columns(c, e)
-                .into_iter()
-                .map(|col| (col, 1.0))
-                .collect();
-            vec![solver.variance_of(&cols)]
-        })
-    };
+    let covariances: Vec<_> = (0..n)
+        .map(|c| class_noise_covariance(layout, &pipeline.solver, c))
+        .collect();
+    let broadband =
+        |components: &[usize]| mean_variance(n, components, |c, e| vec![covariances[c][e][e]]);
     let (mono_i, mono_pol) = monochromatic_variances(pipeline);
     Penalties {
         i: own(&I_COMPONENTS) / mono_i,
         pol: own(&POL_COMPONENTS) / mono_pol,
-        i_broadband: broadband(&pipeline.solver, layout, &I_COMPONENTS) / mono_i,
-        pol_broadband: broadband(&pipeline.solver, layout, &POL_COMPONENTS) / mono_pol,
+        i_broadband: broadband(&I_COMPONENTS) / mono_i,
+        pol_broadband: broadband(&POL_COMPONENTS) / mono_pol,
     }
 }
 
