@@ -61,6 +61,13 @@ pub struct Args {
     #[arg(long, value_name = "DEG", allow_hyphen_values = true,
           default_value_t = ParamSet::defaults().f(P::ImagerFwhmDeg))]
     imager_fwhm_deg: f64,
+    /// ℓ bins evaluated, each with all its baseline classes: 0 = all; n = n bins spread
+    /// evenly over the instrument's. The cost grows with the classes evaluated; QUBIC's
+    /// 400 horns (179 bins, 760 classes, the structured solver) fit with a few. The
+    /// scalars (leakage, biases, r) are then over those bins, a sample of the array's.
+    #[arg(long, value_name = "N", allow_hyphen_values = true,
+          default_value_t = ParamSet::defaults().count(P::ExactBins))]
+    exact_bins: usize,
     /// Output format: table (human), json (one object) or csv (a header and a value line).
     #[arg(long, value_enum, default_value = "table")]
     format: Format,
@@ -72,12 +79,14 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
         (P::ObservingTimeS, Param::Float(args.observing_time_s)),
         (P::NetHiUkSqrtS, Param::Float(args.net_hi_uk_sqrt_s)),
         (P::ImagerFwhmDeg, Param::Float(args.imager_fwhm_deg)),
+        (P::ExactBins, Param::Int(args.exact_bins as i64)),
     ];
     let params = params(&args.instrument, sensitivity)?;
     let config = config(&args.instrument, &params)?;
     let result = bbi_sim::exact(&config, &Sensitivity::from_params(&params))
         .map_err(|e| rejection(&e, &args.instrument, &params, &config))?;
-    let echo = config_echo(&config, &args.instrument);
+    let mut echo = config_echo(&config, &args.instrument);
+    echo.push(("exact_bins", config.exact_bins.into()));
     let text = match args.format {
         Format::Json => json(&config, echo, &result)?,
         Format::Table => table(&echo, &result),

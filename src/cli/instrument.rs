@@ -67,7 +67,8 @@ pub struct InstrumentArgs {
     pub(super) reconstruction: ReconstructionChoice,
     /// Least-squares solver: auto (the dense QR up to 5000 unknowns, the structured
     /// iterative solver above: 144 horns with the full matrix, 400 horns), dense or
-    /// iterative; both give the same results to 1e-11. `bbi exact` always uses the dense QR.
+    /// iterative; both give the same results to 1e-11. `bbi exact` takes its pseudo-inverse
+    /// rows from it (to 1e-9 by conjugate gradients; `bbi exact --exact-bins`).
     #[arg(long, value_name = "SOLVER", value_parser = choice::<SolverChoice>(),
           default_value_t = SolverChoice::Auto)]
     pub(super) solver: SolverChoice,

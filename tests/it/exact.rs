@@ -52,6 +52,32 @@ fn json_has_the_scalars_and_the_bins() {
     assert!((1e-8..1e-6).contains(&leakage), "{leakage}");
 }
 
+/// `--exact-bins` with the structured solver: the bins asked for (of the 9 of 4×4 horns,
+/// the 1st, 3rd, 5th, 7th and 9th: 2, 2, 2, 4 and 2 classes), and the config echoes them.
+#[test]
+fn a_bin_subset_runs_with_the_structured_solver() {
+    let v = json(&[
+        "--phase-law",
+        "linear",
+        "--n-subbands",
+        "5",
+        "--solver",
+        "iterative",
+        "--exact-bins",
+        "5",
+        "--n-freq",
+        "8",
+    ]);
+    let bins = v["bins"].as_array().expect("bins");
+    assert_eq!(bins.len(), 5, "{v}");
+    let classes: u64 = bins.iter().map(|b| b["n_classes"].as_u64().unwrap()).sum();
+    assert_eq!(classes, 12, "{v}");
+    assert_eq!(v["config"]["exact_bins"], 5);
+    // Delay lines with the extended matrix: I → P leakage at the 1e-7 to 1e-6 level.
+    let leakage = v["leakage"].as_f64().unwrap();
+    assert!((1e-8..1e-5).contains(&leakage), "{leakage}");
+}
+
 #[test]
 fn achromatic_shifters_reconstruct_exactly() {
     let v = json(&[]);
@@ -89,8 +115,8 @@ fn bad_input_is_refused_before_any_work() {
             "--net-bi-20-uk-sqrt-s",
         ),
         (&["--observing-time-s", "0"][..], "--observing-time-s"),
-        // QUBIC's full instrument: the whole exact need (32 GiB), not only the design
-        // matrix the Monte-Carlo would refuse first (10 GiB).
+        // QUBIC's full instrument, every class, with the structured solver (auto): the
+        // exact operator's need (18 GiB), though the structured Monte-Carlo fits.
         (
             &[
                 "--n-horns",
@@ -102,9 +128,7 @@ fn bad_input_is_refused_before_any_work() {
                 "--n-subbands",
                 "5",
             ][..],
-            // The setup and the node-basis weights are within 2% of each other there,
-            // so the parameter blamed is not pinned; the size is.
-            "GiB of memory",
+            "--n-freq",
         ),
         (&["--imager-fwhm-deg", "nan"][..], "--imager-fwhm-deg"),
     ] {
@@ -125,7 +149,11 @@ fn bad_input_is_refused_before_any_work() {
                 .and_then(|t| t.split(" GiB").next())
                 .and_then(|n| n.parse().ok())
                 .unwrap_or_else(|| panic!("{err}"));
-            assert!(gib > 20.0, "{err}");
+            assert!(gib > 10.0, "{err}");
+            assert!(
+                err.contains("760 classes; exact_bins evaluates fewer ℓ bins"),
+                "{err}"
+            );
         }
     }
 }

@@ -303,6 +303,7 @@ pub enum P {
     ObservingTimeS,
     NetHiUkSqrtS,
     ImagerFwhmDeg,
+    ExactBins,
 }
 
 /// Every point parameter, in the canonical order: the order of the columns of
@@ -450,7 +451,7 @@ pub static PARAMS: &[ParamDef] = &[
         allowed: Allowed::Choice(SolverChoice::NAMES),
         unit: "",
         stage: Stage::Mc,
-        doc: "least-squares solver of the Monte-Carlo; auto = dense QR up to 5000 unknowns, the structured iterative one above (same results to 1e-11; the exact stage always uses the dense QR; not part of the point's seed)",
+        doc: "least-squares solver of the Monte-Carlo; auto = dense QR up to 5000 unknowns, the structured iterative one above (same results to 1e-11; the exact stage takes its pseudo-inverse rows from it: by QR, or by conjugate gradients to 1e-9; not part of the point's seed)",
     },
     ParamDef {
         name: "n_samples_factor",
@@ -582,11 +583,28 @@ pub static PARAMS: &[ParamDef] = &[
         stage: Stage::Exact,
         doc: "beam FWHM of the imager compared with (imager_ratio, via its window B_ℓ)",
     },
+    ParamDef {
+        name: "exact_bins",
+        kind: Kind::Int,
+        default: DefaultValue::I(0),
+        allowed: Allowed::Int {
+            lo: 0,
+            hi: 1_000_000,
+        },
+        unit: "",
+        stage: Stage::Exact,
+        doc: "ℓ bins the exact stage evaluates, each with all its baseline classes: 0 = \
+              all; n = n bins spread evenly over the instrument's (the middle of each of n \
+              equal runs of its ℓ-ordered bins), so that its cost, which grows with the \
+              classes evaluated, fits arrays too large for all (QUBIC's 400 horns: 179 bins, \
+              760 classes); the scalars are then over those bins' classes, a sample of the \
+              array's (not part of the point's seed)",
+    },
 ];
 
 impl P {
     /// Every parameter, in registry order (`P::ALL[i]` is the entry `PARAMS[i]`).
-    pub const ALL: [Self; 30] = [
+    pub const ALL: [Self; 31] = [
         Self::Bandwidth,
         Self::Bandpass,
         Self::NSubbands,
@@ -617,6 +635,7 @@ impl P {
         Self::ObservingTimeS,
         Self::NetHiUkSqrtS,
         Self::ImagerFwhmDeg,
+        Self::ExactBins,
     ];
 
     /// The parameter's registry entry.
@@ -772,7 +791,8 @@ mod tests {
         assert_eq!(PARAMS[P::SampleTimeS as usize].name, "sample_time_s");
         assert_eq!(PARAMS[P::AutoTerms as usize].name, "auto_terms");
         assert_eq!(PARAMS[P::ImagerFwhmDeg as usize].name, "imager_fwhm_deg");
-        assert_eq!(PARAMS.len(), P::ImagerFwhmDeg as usize + 1);
+        assert_eq!(PARAMS[P::ExactBins as usize].name, "exact_bins");
+        assert_eq!(PARAMS.len(), P::ExactBins as usize + 1);
         for (i, p) in P::ALL.iter().enumerate() {
             assert_eq!(*p as usize, i);
         }

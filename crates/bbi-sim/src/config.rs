@@ -84,6 +84,10 @@ pub struct McConfig {
     /// Least-squares solver: dense QR, the structured iterative one, or by size (auto).
     #[serde(default = "default_solver")]
     pub solver: SolverChoice,
+    /// Baseline classes the exact engine evaluates (0 = all), spread evenly over ℓ; the
+    /// Monte-Carlo does not read it.
+    #[serde(default)]
+    pub exact_bins: usize,
     /// Direction θ = r/F (rad) of the simulated bolometer in the combiner's focal plane:
     /// its geometrical phases 2π x u·θ rotate each class's node visibilities; [0, 0] is
     /// the on-axis bolometer.

@@ -3,6 +3,7 @@
 //! refuse or report a run that cannot finish on the machine.
 
 use crate::design::Layout;
+use crate::exact::{SAMPLE_CHUNK, Selection};
 use crate::sky::KERNEL_RADIUS_SIGMAS;
 use crate::{McConfig, SimError};
 
@@ -109,7 +110,7 @@ impl McConfig {
         // One block of conjugate gradients per map and solve; a noisy run adds one block
         // per class for its broadband noise covariance, measured at half a map block's
         // cost (36 and 64 horns).
-        let block_pass = 0.65e-9 * 2.0 * ITERATIONS * n_samples * terms_per_sample;
+        let block_pass = block_pass(n_samples, terms_per_sample);
         let covariance_blocks = if self.net_uk_sqrt_s.is_some() {
             0.5 * n_classes * crate::solver::WIDTH as f64
         } else {
@@ -142,13 +143,15 @@ impl McConfig {
         }
     }
 
-    /// The estimated memory and time of an exact evaluation (`n_maps` unused): the MC's
-    /// setup, the broadband pseudo-inverse rows (Q applied to 6 N_≠ columns), their
-    /// weights on the band integrals (6 coefficients a phase-sequence term), the per-mode
-    /// functionals (one product of k node-basis
-    /// coefficients per kernel run: k/(samples per run) ≈ 1.4 for chromatic shifters, 0.1
-    /// for achromatic ones) and the per-mode statistics (about 35 kernel samples a mode).
-    /// Fitted like [`Self::cost`], on 16, 36 and 64 horns.
+    /// The estimated memory and time of an exact evaluation (`n_maps` unused) of the
+    /// classes of the ℓ bins `exact_bins` selects: the MC's setup, the broadband
+    /// pseudo-inverse rows (Q applied to 6 per class; beside the structured solver, a block
+    /// of conjugate gradients per 8 rows, and per class the blocks of its noise penalties:
+    /// its unknowns' variances and the monochromatic reference's), their weights on the
+    /// band integrals (6 coefficients a phase-sequence term), the per-mode functionals (one
+    /// product of k node-basis coefficients per kernel run: k/(samples per run) ≈ 1.4 for
+    /// chromatic shifters, 0.1 for achromatic ones) and the per-mode statistics (about 35
+    /// kernel samples a mode). Fitted like [`Self::cost`], on 16, 36 and 64 horns.
     pub fn exact_cost(&self) -> Cost {
         let e = self.exact_sizes();
         let setup = &e.setup;
@@ -157,7 +160,15 @@ impl McConfig {
         } else {
             1.4
         };
-        let seconds = 1e-10 * 4.0 * setup.n_samples * setup.n_unknowns * e.rows
+        let pinv = if crate::solver::is_iterative(self.solver, setup.n_unknowns as usize) {
+            let width = crate::solver::WIDTH as f64;
+            let per_class = setup.n_unknowns / e.n_classes;
+            let blocks = (e.rows / width).ceil() + e.selected * ((per_class / width).ceil() + 1.0);
+            0.5 * width * block_pass(setup.n_samples, setup.terms_per_sample) * blocks
+        } else {
+            1e-10 * 4.0 * setup.n_samples * setup.n_unknowns * e.rows
+        };
+        let seconds = pinv
             + 0.9e-10 * 12.0 * e.rows * setup.n_samples * setup.terms_per_sample
             + 4e-11 * 12.0 * e.rows * setup.sky_entries * per_run
             + 1.5e-10 * 40.0 * e.rows * setup.sky_entries / 35.0;
@@ -171,15 +182,24 @@ impl McConfig {
     /// The sizes an exact evaluation's cost follows from.
     fn exact_sizes(&self) -> ExactSizes {
         let n_classes = ((2.0 * self.side() as f64 - 1.0).powi(2) - 1.0) / 2.0;
+        let selected = if self.exact_bins == 0 {
+            n_classes
+        } else {
+            let array = crate::HornArray {
+                side: self.side(),
+                spacing_lambda: self.horn_spacing_lambda,
+            };
+            Selection::new(&array.classes(), self.exact_bins).len() as f64
+        };
         ExactSizes {
             setup: Self {
                 n_maps: 0,
-                solver: crate::SolverChoice::Dense,
                 ..self.clone()
             }
             .cost(),
             n_classes,
-            rows: 6.0 * n_classes,
+            selected,
+            rows: 6.0 * selected,
             targets: (n_classes + 1.0) * self.n_freq as f64,
             n_delta: 2.0 * self.n_phases as f64 - 1.0,
         }
@@ -199,8 +219,9 @@ impl McConfig {
     }
 
     /// The parameter behind the largest memory term of an exact evaluation: the shared
-    /// setup (as for the MC), the weights on the band integrals (n_phases), on the node
-    /// visibilities (n_freq) or the kernel samples (uv_step).
+    /// setup (as for the MC), the pseudo-inverse rows (exact_bins), the weights on the
+    /// band integrals (n_phases), on the node visibilities (n_freq) or the kernel samples
+    /// (uv_step).
     fn exact_cost_driver(&self) -> (&'static str, String) {
         let e = self.exact_sizes();
         let terms = e.memory_terms();
@@ -213,8 +234,9 @@ impl McConfig {
             Some((parameter, what)) => (
                 parameter,
                 format!(
-                    "the exact operator's weights on its {what} ({:.3e} rows)",
-                    e.rows
+                    "the exact operator's weights on its {what} ({:.3e} rows for {} \
+                     classes; exact_bins evaluates fewer ℓ bins)",
+                    e.rows, e.selected
                 ),
             ),
             None => self.cost_driver(&e.setup),
@@ -268,25 +290,30 @@ impl McConfig {
 struct ExactSizes {
     setup: Cost,
     n_classes: f64,
+    /// Classes evaluated.
+    selected: f64,
     rows: f64,
     targets: f64,
     n_delta: f64,
 }
 
 impl ExactSizes {
-    /// Bytes of each part, with the parameter that drives it (none: the setup's and the
-    /// pseudo-inverse rows, which follow the design matrix): the setup, the broadband
-    /// pseudo-inverse rows (and their padded copy), the sampler's coefficients sorted by
-    /// band integral (16 B each, twice), the weights on the band integrals, the
+    /// Bytes of each part, with the parameter that drives it (none: the setup's): the
+    /// setup, the broadband
+    /// pseudo-inverse rows (and their padded copy), the sampler's coefficients of
+    /// [`SAMPLE_CHUNK`] samples sorted by band integral (16 B each, twice), the weights on the band integrals, the
     /// node-basis weights of every point and its mirror (k ≤ n_freq) and the kernel
     /// samples grouped by mode.
     fn memory_terms(&self) -> [(f64, Option<(&'static str, &'static str)>); 6] {
         let n_z = 3.0 * (self.n_classes + 1.0) * self.n_delta;
         [
             (self.setup.bytes, None),
-            (16.0 * self.rows * self.setup.n_samples, None),
             (
-                192.0 * self.setup.n_samples * self.setup.terms_per_sample,
+                16.0 * self.rows * self.setup.n_samples,
+                Some(("exact_bins", "samples (pseudo-inverse rows)")),
+            ),
+            (
+                192.0 * self.setup.n_samples.min(SAMPLE_CHUNK as f64) * self.setup.terms_per_sample,
                 Some(("phase_scheme", "phase-sequence coefficients")),
             ),
             (
@@ -303,6 +330,14 @@ impl ExactSizes {
             ),
         ]
     }
+}
+
+/// Seconds per map (one column of a block) of the structured solver's solve (two passes
+/// of conjugate gradients, each an A and an Aᵀ per iteration) on N_d samples of
+/// `terms_per_sample` terms; a single pass (a covariance or pseudo-inverse column) costs
+/// about half.
+fn block_pass(n_samples: f64, terms_per_sample: f64) -> f64 {
+    0.65e-9 * 2.0 * ITERATIONS * n_samples * terms_per_sample
 }
 
 /// Refuses `cost` beyond the limits; `driver` names the parameter and what it makes large.

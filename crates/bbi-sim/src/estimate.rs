@@ -254,11 +254,11 @@ pub(crate) fn bin_ranges(classes: &[BaselineClass]) -> Vec<std::ops::Range<usize
 
 /// Noise covariance per σ_s² of a class's broadband components, Re and Im of V_I, V_Q,
 /// V_U in the layout's component order (2 s + part).
-pub(crate) type NoiseCovariance = [[f64; 6]; 6];
+type NoiseCovariance = [[f64; 6]; 6];
 
 /// Per class, the [`NoiseCovariance`] of its broadband components; empty when noise-free
 /// (`noise_sigma` = 0).
-pub(crate) fn noise_covariances(
+fn noise_covariances(
     layout: &Layout,
     solver: &Solver,
     n_classes: usize,
@@ -274,11 +274,7 @@ pub(crate) fn noise_covariances(
 
 /// The [`NoiseCovariance`] of class `c`'s six broadband components, from one solve of the
 /// six together.
-pub(crate) fn class_noise_covariance(
-    layout: &Layout,
-    solver: &Solver,
-    c: usize,
-) -> NoiseCovariance {
+fn class_noise_covariance(layout: &Layout, solver: &Solver, c: usize) -> NoiseCovariance {
     let combinations: Vec<Vec<(usize, f64)>> = (0..6)
         .map(|e| {
             let cols = layout.broadband_columns(c, e).into_iter();
@@ -291,7 +287,7 @@ pub(crate) fn class_noise_covariance(
 
 /// σ_s² × the noise variance of Re + Im of a broadband visibility combination Σ_s a_s V_s
 /// (a over Stokes I, Q, U) of a class with noise covariance `cov`.
-pub(crate) fn noise_power(cov: &NoiseCovariance, noise_sigma: f64, coeff: [f64; 3]) -> f64 {
+fn noise_power(cov: &NoiseCovariance, noise_sigma: f64, coeff: [f64; 3]) -> f64 {
     let part = |re_im: usize| -> f64 {
         let terms = (0..3).flat_map(|s| (0..3).map(move |t| (s, t)));
         terms

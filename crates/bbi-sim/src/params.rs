@@ -79,6 +79,7 @@ impl McConfig {
             uv_step: p.f(P::UvStep),
             auto_terms: p.flag(P::AutoTerms),
             solver: p.choice(P::Solver),
+            exact_bins: p.count(P::ExactBins),
             bolometer_theta_rad: bolometer_theta_rad(p),
             cl_file: None,
         })

@@ -131,11 +131,12 @@ impl Grid {
     }
 }
 
-/// Parameters that stay out of a point's seed: how it is computed (the solver) and where
-/// in the focal plane the bolometer looks from, so that both solvers and every bolometer
-/// see the same skies.
-const UNSEEDED: [&str; 4] = [
+/// Parameters that stay out of a point's seed: how it is computed (the solver, the exact
+/// stage's classes) and where in the focal plane the bolometer looks from, so that both
+/// solvers and every bolometer see the same skies.
+const UNSEEDED: [&str; 5] = [
     "solver",
+    "exact_bins",
     "bolometer_x_mm",
     "bolometer_y_mm",
     "focal_length_mm",

@@ -4,9 +4,11 @@
 use bbi_physics::{Beam, SensitivityInputs};
 
 use crate::SimError;
-use crate::estimate::{bin_ranges, noise_covariances, noise_power};
+use crate::estimate::bin_ranges;
 use crate::exact::moments::{ClassMoments, Parts};
 use crate::exact::noise::Penalties;
+use crate::exact::operator::Operator;
+use crate::exact::selection::Selection;
 use crate::exact::{ExactBin, ExactResult, ExactSummary, Sensitivity};
 use crate::pipeline::Pipeline;
 
@@ -17,29 +19,43 @@ fn ratio(num: f64, den: f64) -> f64 {
 
 pub(crate) fn evaluate(
     pipeline: &Pipeline,
+    operator: &Operator,
     moments: &[ClassMoments],
     penalties: Penalties,
     sensitivity: &Sensitivity,
+    selection: &Selection,
 ) -> Result<ExactResult, SimError> {
-    let bins = ell_bins(pipeline, moments, sensitivity)?;
-    let sum = |f: &dyn Fn(&ClassMoments) -> f64| moments.iter().map(f).sum::<f64>();
+    let bins = ell_bins(pipeline, operator, moments, sensitivity, selection)?;
+    // Sums over classes and means over bins weigh each by the bins it stands for.
+    let sum = |f: &dyn Fn(&ClassMoments) -> f64| {
+        (moments.iter().enumerate())
+            .map(|(i, m)| selection.weight(i) * f(m))
+            .sum::<f64>()
+    };
+    let bin_weights = selection.bin_weights();
     let bias = |f: &dyn Fn(&ExactBin) -> (f64, f64)| {
-        let errs: Vec<f64> = bins
-            .iter()
-            .map(f)
-            .filter(|(_, t)| *t > 0.0)
-            .map(|(r, t)| (r / t - 1.0).abs())
+        let errs: Vec<(f64, f64)> = (bins.iter().map(f).zip(bin_weights))
+            .filter(|((_, t), _)| *t > 0.0)
+            .map(|((r, t), &w)| (w * (r / t - 1.0).abs(), w))
             .collect();
-        ratio(errs.iter().sum(), errs.len() as f64)
+        ratio(
+            errs.iter().map(|e| e.0).sum(),
+            errs.iter().map(|e| e.1).sum(),
+        )
     };
     let pol = |p: &[Parts; 3]| p[1].total() + p[2].total();
     let template: Vec<f64> = bins.iter().map(|b| b.tensor_bb_r1).collect();
     let spurious: Vec<f64> = bins.iter().map(|b| b.cl_rec_bb - b.cl_true_bb).collect();
-    let delta_cl: Vec<f64> = bins.iter().map(|b| b.delta_cl_bi_bb).collect();
+    // A bin standing for w bins enters the fits as w of them: its variance over w.
+    let fit_scale: Vec<f64> = bin_weights.iter().map(|w| w.sqrt()).collect();
+    let delta_cl: Vec<f64> = (bins.iter().zip(&fit_scale))
+        .map(|(b, s)| b.delta_cl_bi_bb / s)
+        .collect();
     // ΔC_ℓ^BI is sample variance + noise: scale the noise by what the reconstruction does.
-    let delta_cl_rec: Vec<f64> = bins
-        .iter()
-        .map(|b| b.delta_cl_bi_bb + b.delta_cl_bi_noise_bb * (penalties.pol_broadband - 1.0))
+    let delta_cl_rec: Vec<f64> = (bins.iter().zip(&fit_scale))
+        .map(|(b, s)| {
+            (b.delta_cl_bi_bb + b.delta_cl_bi_noise_bb * (penalties.pol_broadband - 1.0)) / s
+        })
         .collect();
     let summary = ExactSummary {
         leakage: ratio(
@@ -70,43 +86,43 @@ pub(crate) fn evaluate(
     Ok(ExactResult { summary, bins })
 }
 
-/// One bin per run of classes of equal |u|: band powers E|V|²/∫|β̃|² averaged over its
-/// classes, and its r-relevant quantities.
+/// One bin per run of evaluated classes of equal |u|: band powers E|V|²/∫|β̃|² averaged
+/// over them, and its r-relevant quantities (`moments` and the bins' classes are those of
+/// `selection`, in its order). A bin's noise bias of component x is σ_s² times the noise
+/// variance of the class's output rows of x (Re + Im), over the kernel.
 fn ell_bins(
     pipeline: &Pipeline,
+    operator: &Operator,
     moments: &[ClassMoments],
     sensitivity: &Sensitivity,
+    selection: &Selection,
 ) -> Result<Vec<ExactBin>, SimError> {
     let beam = &pipeline.beam;
-    let classes = &pipeline.classes;
-    let ranges = bin_ranges(classes);
+    let classes: Vec<_> = (selection.classes().iter())
+        .map(|&c| pipeline.classes[c].clone())
+        .collect();
+    let ranges = bin_ranges(&classes);
     let ells: Vec<f64> = ranges.iter().map(|r| classes[r.start].ell()).collect();
-    let widths = bbi_physics::bin_widths(&ells)?;
+    // A bin's width is its own in the instrument's tiling of ℓ, whichever bins are evaluated.
+    let all = &pipeline.classes;
+    let all_ells: Vec<f64> = bin_ranges(all).iter().map(|r| all[r.start].ell()).collect();
+    let all_widths = bbi_physics::bin_widths(&all_ells)?;
+    let widths: Vec<f64> = selection.bins().iter().map(|&b| all_widths[b]).collect();
     let bandpass = &pipeline.config.bandpass;
     let n_horns = pipeline.config.n_horns as f64;
-    let covariances = noise_covariances(
-        &pipeline.layout,
-        &pipeline.solver,
-        classes.len(),
-        pipeline.noise_sigma,
-    );
     ranges
         .iter()
         .zip(ells.iter().zip(&widths))
         .map(|(range, (&ell, &delta_ell))| {
             let n = range.len() as f64;
             let mean = |f: &dyn Fn(usize) -> f64| range.clone().map(f).sum::<f64>() / n;
-            let kernel = |c: usize| pipeline.engine.expected_power(c).kernel;
-            let power = |c: usize, f: &dyn Fn(&ClassMoments) -> f64| f(&moments[c]) / kernel(c);
-            let noise = |coeff: &dyn Fn(usize) -> [f64; 3]| {
-                mean(&|c| {
-                    let power = covariances
-                        .get(c)
-                        .map_or(0.0, |cov| noise_power(cov, pipeline.noise_sigma, coeff(c)));
-                    power / kernel(c)
-                })
+            let kernel = |c: usize| {
+                let class = selection.classes()[c];
+                pipeline.engine.expected_power(class).kernel
             };
-            let angle = |c: usize| (2.0 * classes[c].angle()).sin_cos();
+            let power = |c: usize, f: &dyn Fn(&ClassMoments) -> f64| f(&moments[c]) / kernel(c);
+            let sigma2 = pipeline.noise_sigma * pipeline.noise_sigma;
+            let noise = |x: usize| mean(&|c| sigma2 * operator.noise_variance(x, c) / kernel(c));
             let kappa1 = bbi_physics::kappa1(beam, bandpass, ell)?;
             let n_eq = mean(&|c| classes[c].n_eq() as f64);
             let lensing_bb = mean(&|c| power(c, &|m| m.lensing_bb));
@@ -124,15 +140,9 @@ fn ell_bins(
                 cl_rec_ee: mean(&|c| power(c, &|m| m.rec[1].total())),
                 cl_rec_bb: mean(&|c| power(c, &|m| m.rec[2].total())),
                 cl_rec_te: mean(&|c| power(c, &|m| m.rec_te.total())),
-                noise_tt: noise(&|_| [1.0, 0.0, 0.0]),
-                noise_ee: noise(&|c| {
-                    let (s2, c2) = angle(c);
-                    [0.0, c2, s2]
-                }),
-                noise_bb: noise(&|c| {
-                    let (s2, c2) = angle(c);
-                    [0.0, -s2, c2]
-                }),
+                noise_tt: noise(0),
+                noise_ee: noise(1),
+                noise_bb: noise(2),
                 tensor_bb_r1: mean(&|c| power(c, &|m| m.tensor_bb)),
                 lensing_bb,
                 delta_cl_bi_bb: 0.0,

@@ -14,6 +14,10 @@ mod chi;
 mod moments;
 mod noise;
 mod operator;
+mod selection;
+
+pub(crate) use operator::SAMPLE_CHUNK;
+pub(crate) use selection::Selection;
 
 use std::time::Instant;
 
@@ -21,7 +25,7 @@ use serde::Serialize;
 
 use crate::pipeline::Pipeline;
 use crate::spectrum::Spectrum;
-use crate::{McConfig, SimError, SolverChoice};
+use crate::{McConfig, SimError};
 
 /// The sensitivity model of σ(r) and ΔC_ℓ^BI (paper eq. sensfinal and §4.3).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -141,32 +145,110 @@ pub struct ExactResult {
     pub bins: Vec<ExactBin>,
 }
 
-/// Evaluates `config` exactly (its `n_maps` is not used): deterministic given its seed
-/// (which fixes the phase sequence), single-threaded.
+/// Evaluates `config` exactly (its `n_maps` is not used) on the classes of the ℓ bins
+/// its `exact_bins` selects: deterministic given its seed (which fixes the phase sequence),
+/// single-threaded. The pseudo-inverse rows come from the solver `config.solver` picks: the
+/// dense QR (exact to rounding) or the structured solver's conjugate gradients (to its
+/// tolerance: 1e-9 of the rows).
 pub fn exact(config: &McConfig, sensitivity: &Sensitivity) -> Result<ExactResult, SimError> {
     let start = Instant::now();
-    // The operator is built from the pseudo-inverse rows of the dense factorization.
     let config = McConfig {
         n_maps: 1,
-        solver: SolverChoice::Dense,
         ..config.clone()
     };
     config.validate_exact()?;
     let pipeline = Pipeline::new(&config)?;
-    let dense = pipeline.solver.dense().ok_or_else(|| SimError::Config {
-        parameter: "solver",
-        value: pipeline.solver_name().to_owned(),
-        reason: "the exact engine needs the dense factorization".to_owned(),
-    })?;
-    let operator = operator::Operator::new(&pipeline, dense);
+    let selection = Selection::new(&pipeline.classes, config.exact_bins);
+    let operator = operator::Operator::new(&pipeline, &selection)?;
     let templates = moments::Templates {
         tensor: Spectrum::tensor_template_r1(),
         lensing: Spectrum::lensing_template(),
     };
-    let moments = moments::class_moments(&pipeline, &operator, &templates);
-    let penalties = noise::penalties(&pipeline);
-    let mut result = bins::evaluate(&pipeline, &moments, penalties, sensitivity)?;
+    let moments = moments::class_moments(&pipeline, &operator, &templates, &selection);
+    let penalties = noise::penalties(&pipeline, &operator, &selection);
+    let mut result = bins::evaluate(
+        &pipeline,
+        &operator,
+        &moments,
+        penalties,
+        sensitivity,
+        &selection,
+    )?;
     result.summary.elapsed_s = start.elapsed().as_secs_f64();
     result.check_finite()?;
     Ok(result)
+}
+
+#[cfg(test)]
+mod tests {
+    use bbi_physics::PhaseLaw;
+
+    use super::*;
+    use crate::SolverChoice;
+    use crate::exact::moments::{ClassMoments, Parts};
+
+    /// Every moment of a class, flattened.
+    fn flat(m: &ClassMoments) -> Vec<f64> {
+        let parts = |p: &[Parts]| p.iter().flat_map(|x| x.0).collect::<Vec<_>>();
+        [
+            parts(&m.rec),
+            parts(&m.truth),
+            parts(&m.err),
+            parts(&[m.rec_te, m.truth_te]),
+            vec![m.tensor_bb, m.lensing_bb],
+        ]
+        .concat()
+    }
+
+    fn moments_of(config: &McConfig, bins: usize) -> (Selection, Vec<ClassMoments>) {
+        let pipeline = Pipeline::new(config).unwrap();
+        let selection = Selection::new(&pipeline.classes, bins);
+        let operator = operator::Operator::new(&pipeline, &selection).unwrap();
+        let templates = moments::Templates {
+            tensor: Spectrum::tensor_template_r1(),
+            lensing: Spectrum::lensing_template(),
+        };
+        let moments = moments::class_moments(&pipeline, &operator, &templates, &selection);
+        (selection, moments)
+    }
+
+    /// The largest difference between two classes' moments, relative to the largest moment.
+    fn difference(a: &ClassMoments, b: &ClassMoments) -> f64 {
+        let (a, b) = (flat(a), flat(b));
+        let scale = a.iter().fold(0.0_f64, |m, x| m.max(x.abs()));
+        a.iter()
+            .zip(&b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+            / scale
+    }
+
+    /// A class's moments are its own rows of the pseudo-inverse against the sky: evaluating
+    /// the 6 classes of 3 of the 9 bins gives each of them what evaluating all gives it,
+    /// with the dense QR (to rounding) and with the structured solver's conjugate
+    /// gradients (to their tolerance).
+    #[test]
+    fn a_class_has_the_same_moments_whichever_classes_are_evaluated() {
+        let config = McConfig {
+            phase_law: PhaseLaw::Linear,
+            n_subbands: 5,
+            n_freq: 12,
+            solver: SolverChoice::Dense,
+            ..McConfig::default()
+        };
+        let (_, full) = moments_of(&config, 0);
+        assert_eq!(full.len(), 24);
+        let structured = McConfig {
+            solver: SolverChoice::Iterative,
+            ..config.clone()
+        };
+        for (solver, tolerance) in [(&config, 1e-13), (&structured, 1e-8)] {
+            let (some, subset) = moments_of(solver, 3);
+            assert_eq!(subset.len(), 6);
+            for (i, &c) in some.classes().iter().enumerate() {
+                let d = difference(&full[c], &subset[i]);
+                assert!(d < tolerance, "{:?} class {c}: {d:e}", solver.solver);
+            }
+        }
+    }
 }

@@ -12,6 +12,7 @@ use num_complex::Complex64;
 
 use crate::exact::chi::{CHUNK, ChiChunk};
 use crate::exact::operator::{Operator, ROWS_PER_CLASS};
+use crate::exact::selection::Selection;
 use crate::pipeline::Pipeline;
 use crate::sky::{ModeEntry, ModeMoments};
 use crate::spectrum::Spectrum;
@@ -63,19 +64,19 @@ pub(crate) struct Templates<'a> {
     pub(crate) lensing: &'a Spectrum,
 }
 
-/// Per-class exact moments of the pipeline's configuration.
+/// Exact moments of the pipeline's configuration for each class of `selection` (the
+/// classes of `operator`'s rows), in its order.
 pub(crate) fn class_moments(
     pipeline: &Pipeline,
     operator: &Operator,
     templates: &Templates<'_>,
+    selection: &Selection,
 ) -> Vec<ClassMoments> {
-    let n_classes = pipeline.classes.len();
+    let n_classes = selection.len();
     let n_freq = pipeline.nodes.len();
     let weights: Vec<f64> = pipeline.nodes.iter().map(|n| n.w).collect();
-    let angles: Vec<(f64, f64)> = pipeline
-        .classes
-        .iter()
-        .map(|c| (2.0 * c.angle()).sin_cos())
+    let angles: Vec<(f64, f64)> = (selection.classes().iter())
+        .map(|&c| (2.0 * pipeline.classes[c].angle()).sin_cos())
         .collect();
     let (starts, entries) = pipeline.engine.entries_by_mode();
     let modes = pipeline.engine.mode_moments();
@@ -95,7 +96,7 @@ pub(crate) fn class_moments(
             truth_kernels(
                 here(j),
                 n_freq,
-                n_classes,
+                selection,
                 &weights,
                 &mut truth,
                 &mut touched,
@@ -240,11 +241,12 @@ impl RowSums {
 }
 
 /// Band-weighted kernels (Σ w_f K direct, Σ w_f K mirrored) of the true broadband
-/// visibility of each class touching the mode, and the classes touched.
+/// visibility of each evaluated class touching the mode, and those classes (their places
+/// in `selection`).
 fn truth_kernels(
     here: &[ModeEntry],
     n_freq: usize,
-    n_classes: usize,
+    selection: &Selection,
     weights: &[f64],
     truth: &mut [(f64, f64)],
     touched: &mut Vec<usize>,
@@ -252,9 +254,10 @@ fn truth_kernels(
     touched.clear();
     for e in here {
         let (point, node) = (e.target as usize / n_freq, e.target as usize % n_freq);
-        if point >= n_classes {
-            continue; // the zero baseline of the auto terms is no class
-        }
+        // Not evaluated, or the zero baseline of the auto terms, which is no class.
+        let Some(point) = selection.local(point) else {
+            continue;
+        };
         // A zero weight (a node in a gap of a tabulated band) leaves the sum at zero: the
         // list, not the sum, says whether the class was seen.
         if !touched.contains(&point) {

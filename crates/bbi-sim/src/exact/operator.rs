@@ -6,14 +6,15 @@
 //! broadband visibility is a sum of unknowns. Composing the three gives, for every output
 //! row r, complex weights H[r; p, f, s] with row r = Re Σ_{p,f,s} H[r; p, f, s] V_{p,s}(x_f).
 //!
-//! Output rows are class-rotated: row (x·2 + part)·n_classes + c is part (Re, Im) of
-//! component x (I, E, B on the class's own angle) of class c, so that a statistic over
-//! classes reads contiguous memory.
+//! Output rows are class-rotated: row (x·2 + part)·n + i is part (Re, Im) of component x
+//! (I, E, B on the class's own angle) of the i-th of the n evaluated classes
+//! ([`Selection`]), so that a statistic over classes reads contiguous memory.
 
 use nalgebra::DMatrix;
 
+use crate::SimError;
+use crate::exact::selection::Selection;
 use crate::pipeline::Pipeline;
-use crate::solver::DenseQr;
 
 /// Output rows per class: Re, Im of V̂_I, V̂_E, V̂_B.
 pub(crate) const ROWS_PER_CLASS: usize = 6;
@@ -38,15 +39,19 @@ pub(crate) struct Operator {
     pub(crate) basis: Vec<f64>,
     /// Size k of the node basis.
     pub(crate) k: usize,
+    /// Per output row, its noise variance per σ_s²: the squared norm of its pseudo-inverse
+    /// row, since (AᵀA)⁻¹ = (AᵀA)⁻¹Aᵀ·A(AᵀA)⁻¹.
+    noise: Vec<f64>,
 }
 
 impl Operator {
-    pub(crate) fn new(pipeline: &Pipeline, dense: &DenseQr) -> Self {
-        let broadband = broadband_pinv(pipeline, dense);
+    pub(crate) fn new(pipeline: &Pipeline, selection: &Selection) -> Result<Self, SimError> {
+        let broadband = broadband_pinv(pipeline, selection)?;
+        let noise = broadband.row_iter().map(|row| row.norm_squared()).collect();
         let on_integrals = on_band_integrals(pipeline, &broadband);
         let basis = node_basis(pipeline);
         let k = basis.ncols();
-        Self {
+        Ok(Self {
             n_rows: broadband.nrows(),
             points: point_weights(pipeline, &on_integrals, &basis),
             basis: (0..basis.nrows())
@@ -54,19 +59,27 @@ impl Operator {
                 .map(|fq| basis[fq])
                 .collect(),
             k,
-        }
+            noise,
+        })
+    }
+
+    /// Noise variance per σ_s² of Re + Im of component `x` (I, E, B on the class's angle)
+    /// of the `i`-th evaluated class.
+    pub(crate) fn noise_variance(&self, x: usize, i: usize) -> f64 {
+        let n = self.n_rows / ROWS_PER_CLASS;
+        self.noise[2 * x * n + i] + self.noise[(2 * x + 1) * n + i]
     }
 }
 
 /// Rows of (AᵀA)⁻¹Aᵀ summed into the broadband components and rotated to I, E, B on each
 /// class's angle (E = cos2φ_c Q + sin2φ_c U, B = cos2φ_c U − sin2φ_c Q), in the output
-/// row order of [`Operator`] (n_rows × N_d).
-fn broadband_pinv(pipeline: &Pipeline, dense: &DenseQr) -> DMatrix<f64> {
-    let n_classes = pipeline.classes.len();
-    let mut combinations = vec![Vec::new(); ROWS_PER_CLASS * n_classes];
-    let row = |x: usize, part: usize, c: usize| (x * 2 + part) * n_classes + c;
-    for (c, class) in pipeline.classes.iter().enumerate() {
-        let (sin, cos) = (2.0 * class.angle()).sin_cos();
+/// row order of [`Operator`] (n_rows × N_d), from the pipeline's solver.
+fn broadband_pinv(pipeline: &Pipeline, selection: &Selection) -> Result<DMatrix<f64>, SimError> {
+    let n = selection.len();
+    let mut combinations = vec![Vec::new(); ROWS_PER_CLASS * n];
+    let row = |x: usize, part: usize, i: usize| (x * 2 + part) * n + i;
+    for (i, &c) in selection.classes().iter().enumerate() {
+        let (sin, cos) = (2.0 * pipeline.classes[c].angle()).sin_cos();
         for part in 0..2 {
             // (output component, Stokes of the unknowns, weight)
             let terms = [
@@ -78,45 +91,52 @@ fn broadband_pinv(pipeline: &Pipeline, dense: &DenseQr) -> DMatrix<f64> {
             ];
             for (x, stokes, weight) in terms {
                 for col in pipeline.layout.broadband_columns(c, 2 * stokes + part) {
-                    combinations[row(x, part, c)].push((col, weight));
+                    combinations[row(x, part, i)].push((col, weight));
                 }
             }
         }
     }
-    dense.pinv_rows(&combinations)
+    pipeline.solver.pinv_rows(&combinations)
 }
 
+/// Samples whose sampler terms are held at once by [`on_band_integrals`].
+pub(crate) const SAMPLE_CHUNK: usize = 1024;
+
 /// G = P_b M: the rows on the band integrals Re Y_{p,s}(δ), column (p·3 + s)·n_δ + δ + D.
-/// The sampler's terms are taken point by point, in sample order within a point: the
-/// point's block of G stays in cache while each pinv column is read once per point and
-/// used for all of the sample's terms on it (G and the pinv are larger than L2 from 64
-/// horns on).
+/// The sampler's terms are taken [`SAMPLE_CHUNK`] samples at a time (all of them would
+/// be 7 GB at 400 horns), point by point within a chunk, in sample order within a point:
+/// the point's block of G stays in cache while each pinv column is read once per point
+/// and chunk and used for all of the sample's terms on it (G and the pinv are larger than
+/// L2 from 64 horns on). Every entry of G sums its terms in sample order.
 fn on_band_integrals(pipeline: &Pipeline, broadband: &DMatrix<f64>) -> DMatrix<f64> {
     let sampler = &pipeline.sampler;
     let max_delta = sampler.max_delta();
     let n_delta = 2 * max_delta as usize + 1;
     let n_rows = broadband.nrows();
     let n_points = sampler.n_points();
-    let mut terms = Vec::new();
-    for k in 0..pipeline.seq.n_samples() {
-        sampler.for_each_coefficient(&pipeline.seq, k, |p, s, d, coeff| {
-            let z = (p * 3 + s) * n_delta + (d + max_delta) as usize;
-            terms.push((z as u32, k as u32, coeff));
-        });
-    }
-    let terms = counting_sort(&terms, n_points, |z| z as usize / (3 * n_delta));
     let mut g = DMatrix::zeros(n_rows, n_points * 3 * n_delta);
     let (out, pinv) = (g.as_mut_slice(), broadband.as_slice());
-    // Compiled for the CPU's widest vectors (the default target has SSE2 only).
-    pulp::Arch::new().dispatch(|| {
-        for &(z, k, coeff) in &terms {
-            let (z, k) = (z as usize, k as usize);
-            let column = &pinv[k * n_rows..(k + 1) * n_rows];
-            for (g, b) in out[z * n_rows..(z + 1) * n_rows].iter_mut().zip(column) {
-                *g += coeff * b;
-            }
+    let mut terms = Vec::new();
+    for first in (0..pipeline.seq.n_samples()).step_by(SAMPLE_CHUNK) {
+        terms.clear();
+        for k in first..(first + SAMPLE_CHUNK).min(pipeline.seq.n_samples()) {
+            sampler.for_each_coefficient(&pipeline.seq, k, |p, s, d, coeff| {
+                let z = (p * 3 + s) * n_delta + (d + max_delta) as usize;
+                terms.push((z as u32, k as u32, coeff));
+            });
         }
-    });
+        let sorted = counting_sort(&terms, n_points, |z| z as usize / (3 * n_delta));
+        // Compiled for the CPU's widest vectors (the default target has SSE2 only).
+        pulp::Arch::new().dispatch(|| {
+            for &(z, k, coeff) in &sorted {
+                let (z, k) = (z as usize, k as usize);
+                let column = &pinv[k * n_rows..(k + 1) * n_rows];
+                for (g, b) in out[z * n_rows..(z + 1) * n_rows].iter_mut().zip(column) {
+                    *g += coeff * b;
+                }
+            }
+        });
+    }
     g
 }
 

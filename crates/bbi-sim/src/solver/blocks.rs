@@ -26,6 +26,10 @@ use crate::phases::PhaseSequence;
 /// visibilities agree with the dense QR to 1e-11 after the refinement pass).
 pub const TOLERANCE: f64 = 1e-10;
 
+/// Relative residual at which the conjugate gradients of a variance alone stop
+/// ([`BlockCgls::variances_of`]).
+const VARIANCE_TOLERANCE: f64 = 1e-6;
+
 /// Largest relative residual accepted when rounding stops an iteration short of
 /// [`TOLERANCE`]; above it the solve is an error.
 pub const ACCEPTABLE: f64 = 1e-9;
@@ -183,6 +187,11 @@ impl BlockCgls {
         x
     }
 
+    /// Bolometer samples N_d.
+    pub fn n_samples(&self) -> usize {
+        self.operator.n_samples()
+    }
+
     /// σ_max/σ_min over the singular values of all the diagonal blocks R_c: within a
     /// factor cond(Ã) (a few) of the design matrix's own condition number, since
     /// A = Ã·diag(R_c).
@@ -228,6 +237,48 @@ impl BlockCgls {
         &self,
         combinations: &[Vec<(usize, f64)>],
     ) -> Result<Vec<Vec<f64>>, SimError> {
+        let (g, z) = self.normal_solve(combinations, TOLERANCE)?;
+        let n = combinations.len();
+        let entry = |k: usize, l: usize| g.iter().zip(&z).map(|(gi, zi)| gi[k] * zi[l]).sum();
+        Ok((0..n)
+            .map(|k| (0..n).map(|l| entry(k, l)).collect())
+            .collect())
+    }
+
+    /// Rows b_kᵀ(AᵀA)⁻¹Aᵀ of up to [`WIDTH`] combinations b_k (what b_k·X̂ takes from each
+    /// sample), as N_d rows of [`WIDTH`] columns (unused columns 0): A (AᵀA)⁻¹ b =
+    /// Ã (ÃᵀÃ)⁻¹ g, the block of conjugate gradients of [`Self::covariance_of`] mapped
+    /// through the well-conditioned Ã, so the rows carry its relative error (≤ 1e-9).
+    pub fn pinv_rows(
+        &self,
+        combinations: &[Vec<(usize, f64)>],
+    ) -> Result<Vec<[f64; WIDTH]>, SimError> {
+        let (_, z) = self.normal_solve(combinations, TOLERANCE)?;
+        let mut rows = vec![[0.0; WIDTH]; self.operator.n_samples()];
+        self.operator.apply(&self.precondition(&z), &mut rows);
+        Ok(rows)
+    }
+
+    /// The variances b_kᵀ(AᵀA)⁻¹b_k alone of up to [`WIDTH`] combinations, to
+    /// [`VARIANCE_TOLERANCE`]: conjugate gradients minimize the error's energy norm, and a
+    /// quadratic form's error is that norm squared, g_kᵀ(z* − z) = ‖z* − z‖²_{ÃᵀÃ}
+    /// ≤ cond(ÃᵀÃ)·(‖r‖/‖g‖)² gᵀz, so half the iterations give it to 1e-11.
+    pub fn variances_of(&self, combinations: &[Vec<(usize, f64)>]) -> Result<Vec<f64>, SimError> {
+        let (g, z) = self.normal_solve(combinations, VARIANCE_TOLERANCE)?;
+        Ok((0..combinations.len())
+            .map(|k| g.iter().zip(&z).map(|(gi, zi)| gi[k] * zi[k]).sum())
+            .collect())
+    }
+
+    /// g = S Mᵀ Tᵀ b for up to [`WIDTH`] combinations b and z = (ÃᵀÃ)⁻¹ g, by conjugate
+    /// gradients on every column at once (each its own iteration) to a relative residual
+    /// `tolerance`; error when one does not converge.
+    #[allow(clippy::type_complexity, reason = "the two block vectors of one solve")]
+    fn normal_solve(
+        &self,
+        combinations: &[Vec<(usize, f64)>],
+        tolerance: f64,
+    ) -> Result<(Vec<[f64; WIDTH]>, Vec<[f64; WIDTH]>), SimError> {
         assert!(combinations.len() <= WIDTH, "at most {WIDTH} combinations");
         let mut c = vec![[0.0; WIDTH]; self.operator.n_unknowns()];
         for (k, combination) in combinations.iter().enumerate() {
@@ -242,7 +293,7 @@ impl BlockCgls {
         let rr0 = dot(&r);
         let mut rr = rr0;
         // A zero column (a padded slot) is converged from the start.
-        let active = |rr: &[f64; WIDTH], w: usize| rr[w] > TOLERANCE * TOLERANCE * rr0[w];
+        let active = |rr: &[f64; WIDTH], w: usize| rr[w] > tolerance * tolerance * rr0[w];
         let mut iterations = 0;
         while (0..WIDTH).any(|w| active(&rr, w)) {
             if iterations == MAX_ITERATIONS {
@@ -278,11 +329,7 @@ impl BlockCgls {
                 }
             }
         }
-        let n = combinations.len();
-        let entry = |k: usize, l: usize| g.iter().zip(&z).map(|(gi, zi)| gi[k] * zi[l]).sum();
-        Ok((0..n)
-            .map(|k| (0..n).map(|l| entry(k, l)).collect())
-            .collect())
+        Ok((g, z))
     }
 
     /// CGLS, then one more on the residual b − A x₀ it leaves: y's rounding error, small

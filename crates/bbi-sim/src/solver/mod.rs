@@ -115,16 +115,39 @@ impl Solver {
         }
     }
 
-    /// cᵀ(AᵀA)⁻¹c of one combination of unknowns: its noise variance per unit σ_s².
-    pub fn variance_of(&self, combination: &[(usize, f64)]) -> f64 {
-        self.covariance_of(&[combination.to_vec()])[0][0]
+    /// cᵀ(AᵀA)⁻¹c of up to [`WIDTH`] combinations alone (their variances per σ_s²; NaN
+    /// if the iteration fails): the diagonal of [`Self::covariance_of`], which the
+    /// structured solver reaches in about half the iterations.
+    pub fn variances_of(&self, combinations: &[Vec<(usize, f64)>]) -> Vec<f64> {
+        match self {
+            Self::Dense(d) => {
+                let cov = d.covariance_of(combinations);
+                (0..combinations.len()).map(|k| cov[k][k]).collect()
+            }
+            Self::Iterative(i) => i
+                .variances_of(combinations)
+                .unwrap_or_else(|_| vec![f64::NAN; combinations.len()]),
+        }
     }
 
-    /// The dense factorization, which the exact engine needs.
-    pub fn dense(&self) -> Option<&DenseQr> {
-        match self {
-            Self::Dense(d) => Some(d),
-            Self::Iterative(_) => None,
+    /// C (AᵀA)⁻¹Aᵀ for the rows of combinations `c` (rows × N_d): from the QR's
+    /// reflectors, or by blocks of [`WIDTH`] combinations of conjugate gradients (error
+    /// when one does not converge).
+    pub fn pinv_rows(&self, c: &[Vec<(usize, f64)>]) -> Result<DMatrix<f64>, SimError> {
+        let iterative = match self {
+            Self::Dense(d) => return Ok(d.pinv_rows(c)),
+            Self::Iterative(i) => i,
+        };
+        let n_samples = iterative.n_samples();
+        let mut out = DMatrix::zeros(c.len(), n_samples);
+        for (block, combinations) in c.chunks(WIDTH).enumerate() {
+            let rows = iterative.pinv_rows(combinations)?;
+            for (k, row) in rows.iter().enumerate() {
+                for (w, &value) in row.iter().take(combinations.len()).enumerate() {
+                    out[(block * WIDTH + w, k)] = value;
+                }
+            }
         }
+        Ok(out)
     }
 }

@@ -16,8 +16,8 @@ use std::sync::OnceLock;
 
 use bbi_physics::{Bandpass, Beam, PhaseLaw};
 use bbi_sim::{
-    ExactBin, ExactResult, HornArray, McConfig, McResult, Pipeline, Reconstruction, Sensitivity,
-    SpectrumRow, exact, run,
+    ExactBin, ExactResult, ExactSummary, HornArray, McConfig, McResult, Pipeline, Reconstruction,
+    Sensitivity, SpectrumRow, exact, run,
 };
 use nalgebra::DMatrix;
 use num_complex::Complex64;
@@ -1110,5 +1110,140 @@ fn print_penalties(turns: f64, n: usize) {
         (n as f64).sqrt(),
         s.noise_penalty_pol,
         s.condition_number
+    );
+}
+
+/// The structured solver's pseudo-inverse rows (conjugate gradients to a relative residual
+/// of 1e-10, mapped through the well-conditioned preconditioned matrix) give the dense
+/// QR's expectations, with and without photon noise and for the three design matrices:
+/// every band power and noise bias to 1e-7 of its bin's scale, the noise penalties (whose
+/// monochromatic reference comes from the same solver) to 1e-7, I→P leakage (an
+/// amplitude ratio: 3e-7 with delay lines, 1e-15 with achromatic shifters) to 1e-4 or
+/// 1e-9, the rows' own relative error, whichever is larger (measured: 1.6e-10 for the
+/// achromatic case). The condition numbers differ by definition (the structured one is
+/// its blocks').
+#[test]
+fn structured_solver_gives_the_dense_expectations() {
+    let cases = [
+        noisy(paper(PhaseLaw::Linear, 5, None)),
+        paper(PhaseLaw::Linear, 3, Some(Reconstruction::Full)),
+        paper(PhaseLaw::Constant, 1, None),
+    ];
+    for config in cases {
+        let with = |solver| {
+            exact_of(&McConfig {
+                solver,
+                n_freq: 12,
+                ..config.clone()
+            })
+        };
+        let (dense, structured) = (
+            with(bbi_sim::SolverChoice::Dense),
+            with(bbi_sim::SolverChoice::Iterative),
+        );
+        let (d, s) = (&dense.summary, &structured.summary);
+        let close = |a: f64, b: f64, tolerance: f64| {
+            (a - b).abs() <= (tolerance * a.abs().max(b.abs())).max(1e-9)
+        };
+        for (name, a, b, tolerance) in [
+            ("leakage", d.leakage, s.leakage, 1e-4),
+            (
+                "noise_penalty_i",
+                d.noise_penalty_i,
+                s.noise_penalty_i,
+                1e-7,
+            ),
+            (
+                "noise_penalty_pol",
+                d.noise_penalty_pol,
+                s.noise_penalty_pol,
+                1e-7,
+            ),
+            (
+                "noise_penalty_pol_broadband",
+                d.noise_penalty_pol_broadband,
+                s.noise_penalty_pol_broadband,
+                1e-7,
+            ),
+            ("r_spurious", d.r_spurious, s.r_spurious, 1e-6),
+        ] {
+            assert!(
+                close(a, b, tolerance),
+                "{:?} {name}: {a:e} vs {b:e}",
+                config.phase_law
+            );
+        }
+        assert_eq!(dense.bins.len(), structured.bins.len());
+        for (a, b) in dense.bins.iter().zip(&structured.bins) {
+            let scale = a.cl_true_tt;
+            for (x, y) in [
+                (a.cl_rec_tt, b.cl_rec_tt),
+                (a.cl_rec_ee, b.cl_rec_ee),
+                (a.cl_rec_bb, b.cl_rec_bb),
+                (a.cl_rec_te, b.cl_rec_te),
+                (a.cl_true_ee, b.cl_true_ee),
+                (a.noise_tt, b.noise_tt),
+                (a.noise_ee, b.noise_ee),
+                (a.noise_bb, b.noise_bb),
+            ] {
+                assert!(
+                    (x - y).abs() < 1e-7 * scale,
+                    "ℓ = {}: {x:e} vs {y:e}",
+                    a.ell
+                );
+            }
+        }
+    }
+}
+
+/// `exact_bins` evaluates whole ℓ bins spread over the instrument's, the first and the
+/// last included: each bin it reports is the full evaluation's bin, its width and ΔC_ℓ^BI
+/// included, to rounding; asking for every bin is the full evaluation.
+#[test]
+fn a_bin_subset_reports_bins_of_the_full_evaluation() {
+    let config = McConfig {
+        n_freq: 12,
+        ..paper(PhaseLaw::Linear, 5, None)
+    };
+    let full = exact_of(&config);
+    let with = |exact_bins| {
+        exact_of(&McConfig {
+            exact_bins,
+            ..config.clone()
+        })
+    };
+    let some = with(3);
+    // 9 bins: the 1st, 5th and 9th.
+    let ells: Vec<f64> = some.bins.iter().map(|b| b.ell).collect();
+    let want: Vec<f64> = [0, 4, 8].iter().map(|&b| full.bins[b].ell).collect();
+    assert_eq!(ells, want);
+    for (bin, twin) in some.bins.iter().zip([0, 4, 8].map(|b| &full.bins[b])) {
+        assert_eq!(bin.n_classes, twin.n_classes);
+        let values = bin.values();
+        for (x, y) in values.iter().zip(twin.values()) {
+            assert!(
+                (x - y).abs() <= 1e-12 * y.abs(),
+                "ℓ = {}: {x:e} vs {y:e}",
+                bin.ell
+            );
+        }
+    }
+    let all = with(9);
+    assert_eq!(all.bins, full.bins);
+    assert_eq!(
+        ExactResult {
+            summary: ExactSummary {
+                elapsed_s: 0.0,
+                ..all.summary
+            },
+            bins: Vec::new()
+        },
+        ExactResult {
+            summary: ExactSummary {
+                elapsed_s: 0.0,
+                ..full.summary
+            },
+            bins: Vec::new()
+        }
     );
 }
