@@ -32,5 +32,5 @@ pub use records::{
 };
 pub use spec::{
     DEFAULT_KERNEL_POINTS, DEFAULT_ROW_GROUP_POINTS, Filter, KernelSpec, Location, MAX_POINTS,
-    OMITTED_AT_DEFAULT, Spec, SpecError, SpecErrors, hex,
+    Spec, SpecError, SpecErrors, hex,
 };

@@ -594,11 +594,12 @@ pub static PARAMS: &[ParamDef] = &[
         unit: "",
         stage: Stage::Exact,
         doc: "ℓ bins the exact stage evaluates, each with all its baseline classes: 0 = \
-              all; n = n bins spread evenly over the instrument's (the middle of each of n \
-              equal runs of its ℓ-ordered bins), so that its cost, which grows with the \
-              classes evaluated, fits arrays too large for all (QUBIC's 400 horns: 179 bins, \
-              760 classes); the scalars are then over those bins' classes, a sample of the \
-              array's (not part of the point's seed)",
+              all; n = n bins evenly spaced in the instrument's ℓ-ordered list, the first \
+              and the last included, so that its cost, which grows with the classes \
+              evaluated, fits arrays too large for all (QUBIC's 400 horns: 179 bins, 760 \
+              classes); each stands for the bins around it (a trapezoid rule) in the \
+              scalars, which are then estimates of the array's (not part of the point's \
+              seed)",
     },
 ];
 

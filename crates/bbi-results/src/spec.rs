@@ -38,11 +38,6 @@ pub struct KernelSpec {
     pub filter: Filter,
 }
 
-/// Parameters that joined the registry after results folders existed: a spec that
-/// leaves one at its default does not list it in [`Spec::fixed`], so that every spec
-/// keeps the hash (and its folders the `--resume`) it had before.
-pub const OMITTED_AT_DEFAULT: [&str; 1] = ["exact_bins"];
-
 /// A validated, normalized sweep specification.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Spec {
@@ -67,8 +62,7 @@ pub struct Spec {
     /// table (absent from the JSON when empty, so that specs without it keep their hash).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub exact_where: Vec<Filter>,
-    /// Every parameter that does not vary, with its value (defaults included, except
-    /// those of [`OMITTED_AT_DEFAULT`]).
+    /// Every parameter that does not vary, with its value (defaults included).
     pub fixed: BTreeMap<String, Value>,
     /// Grid dimensions in canonical order (earlier varies slower): each is one axis or
     /// one zip group, mapping its parameters to equally long value lists.

@@ -84,7 +84,8 @@ pub struct McConfig {
     /// Least-squares solver: dense QR, the structured iterative one, or by size (auto).
     #[serde(default = "default_solver")]
     pub solver: SolverChoice,
-    /// Baseline classes the exact engine evaluates (0 = all), spread evenly over ℓ; the
+    /// ℓ bins the exact engine evaluates, each with all its classes (0 = all), evenly
+    /// spaced in the instrument's bin list, the first and the last included; the
     /// Monte-Carlo does not read it.
     #[serde(default)]
     pub exact_bins: usize,

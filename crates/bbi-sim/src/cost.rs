@@ -192,8 +192,11 @@ impl McConfig {
             Selection::new(&array.classes(), self.exact_bins).len() as f64
         };
         ExactSizes {
+            // Without the Monte-Carlo's noise-covariance blocks: the exact engine's noise
+            // comes from its rows.
             setup: Self {
                 n_maps: 0,
+                net_uk_sqrt_s: None,
                 ..self.clone()
             }
             .cost(),

@@ -143,8 +143,8 @@ const UNSEEDED: [&str; 5] = [
 ];
 
 /// Seed of a point: SHA-256 of the master seed and every parameter's name and value
-/// (except the solver and the bolometer's place), so it does not depend on the point's id,
-/// the shard or the thread that runs it.
+/// (except how it is computed and where the bolometer looks from), so it does not depend
+/// on the point's id, the shard or the thread that runs it.
 pub fn point_seed(master: u64, values: &[Value]) -> u64 {
     use std::fmt::Write;
     // Canonical text: name=value; with floats in Rust's shortest round-trip form.

@@ -165,7 +165,7 @@ pub fn exact(config: &McConfig, sensitivity: &Sensitivity) -> Result<ExactResult
         lensing: Spectrum::lensing_template(),
     };
     let moments = moments::class_moments(&pipeline, &operator, &templates, &selection);
-    let penalties = noise::penalties(&pipeline, &operator, &selection);
+    let penalties = noise::penalties(&pipeline, &operator, &selection)?;
     let mut result = bins::evaluate(
         &pipeline,
         &operator,

@@ -6,7 +6,7 @@ use crate::exact::operator::Operator;
 use crate::exact::selection::Selection;
 use crate::pipeline::Pipeline;
 use crate::solver::{Solver, WIDTH, normal_inverse_diagonal};
-use crate::{Reconstruction, SolverChoice};
+use crate::{Reconstruction, SimError, SolverChoice};
 
 /// Noise penalties (variance ratios) of one configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -25,90 +25,102 @@ pub(crate) struct Penalties {
 const I_COMPONENTS: [usize; 2] = [0, 1];
 const POL_COMPONENTS: [usize; 4] = [2, 3, 4, 5];
 
+/// The noise penalties of the evaluated classes, each weighted by the bins its bin stands
+/// for; error when the structured solver does not converge.
 pub(crate) fn penalties(
     pipeline: &Pipeline,
     operator: &Operator,
     selection: &Selection,
-) -> Penalties {
+) -> Result<Penalties, SimError> {
     let layout = &pipeline.layout;
     if layout.kind == Reconstruction::Monochromatic {
         // The reference itself: every ratio is 1 by definition.
-        return Penalties {
+        return Ok(Penalties {
             i: 1.0,
             pol: 1.0,
             i_broadband: 1.0,
             pol_broadband: 1.0,
-        };
+        });
     }
     let classes = selection.classes();
-    let place = |c: usize| selection.local(c).expect("an evaluated class");
-    // Per class, diag (AᵀA)⁻¹ of every broadband column in one batch, split by component.
-    let diagonals: Vec<Vec<Vec<f64>>> = (classes.iter())
+    // Per class, diag (AᵀA)⁻¹ of every broadband column in one batch (a class's columns
+    // fill whole blocks of the structured solver), split by component.
+    let diagonals = (classes.iter())
         .map(|&c| {
             let columns: Vec<Vec<usize>> = (0..6).map(|e| layout.broadband_columns(c, e)).collect();
-            let mut all = column_variances(&pipeline.solver, &columns.concat()).into_iter();
-            (columns.iter())
+            let mut all = column_variances(&pipeline.solver, &columns.concat())?.into_iter();
+            Ok((columns.iter())
                 .map(|cols| all.by_ref().take(cols.len()).collect())
-                .collect()
+                .collect())
         })
-        .collect();
-    let own = |components: &[usize]| {
-        mean_variance(classes, components, |c, e| diagonals[place(c)][e].clone())
+        .collect::<Result<Vec<Vec<Vec<f64>>>, SimError>>()?;
+    let own =
+        |components: &[usize]| mean_variance(selection, components, |i, e| diagonals[i][e].clone());
+    // The broadband rows' variances: Re + Im of I, and of E and B, whose sum is that of Q
+    // and U (a rotation), so per component half of one, a quarter of the other.
+    let broadband = |x: &[usize], components: &[usize]| {
+        let per_component = 1.0 / components.len() as f64;
+        mean_variance(selection, &[0], |i, _| {
+            let sum: f64 = x.iter().map(|&x| operator.noise_variance(x, i)).sum();
+            vec![sum * per_component]
+        })
     };
-    // The broadband rows' variances per component: Re + Im of I, and of E and B, whose
-    // sum is that of Q and U (a rotation), so per component the means of 2 and of 4.
-    let n = classes.len() as f64;
-    let broadband = |x: &[usize]| {
-        let total: f64 = (0..classes.len())
-            .flat_map(|i| x.iter().map(move |&x| operator.noise_variance(x, i)))
-            .sum();
-        total / (2.0 * x.len() as f64 * n)
-    };
-    let (mono_i, mono_pol) = monochromatic_variances(pipeline, classes);
-    Penalties {
+    let (mono_i, mono_pol) = monochromatic_variances(pipeline, selection)?;
+    Ok(Penalties {
         i: own(&I_COMPONENTS) / mono_i,
         pol: own(&POL_COMPONENTS) / mono_pol,
-        i_broadband: broadband(&[0]) / mono_i,
-        pol_broadband: broadband(&[1, 2]) / mono_pol,
-    }
+        i_broadband: broadband(&[0], &I_COMPONENTS) / mono_i,
+        pol_broadband: broadband(&[1, 2], &POL_COMPONENTS) / mono_pol,
+    })
 }
 
 /// diag (AᵀA)⁻¹ at `columns`, [`WIDTH`] columns a solve (one block of iterations for
 /// the structured solver).
-fn column_variances(solver: &Solver, columns: &[usize]) -> Vec<f64> {
-    columns
-        .chunks(WIDTH)
-        .flat_map(|chunk| {
-            let singles: Vec<Vec<(usize, f64)>> = chunk.iter().map(|&c| vec![(c, 1.0)]).collect();
-            solver.variances_of(&singles)
-        })
-        .collect()
+fn column_variances(solver: &Solver, columns: &[usize]) -> Result<Vec<f64>, SimError> {
+    let mut out = Vec::with_capacity(columns.len());
+    for chunk in columns.chunks(WIDTH) {
+        let singles: Vec<Vec<(usize, f64)>> = chunk.iter().map(|&c| vec![(c, 1.0)]).collect();
+        out.extend(solver.variances_of(&singles)?);
+    }
+    Ok(out)
 }
 
-/// Mean over `classes` and components of the variances `of(class, component)` lists.
+/// Mean of the variances `of(i, component)` lists for the `i`-th evaluated class and each
+/// of `components`, every class weighted by the bins its bin stands for.
 fn mean_variance(
-    classes: &[usize],
+    selection: &Selection,
     components: &[usize],
     of: impl Fn(usize, usize) -> Vec<f64>,
 ) -> f64 {
-    let of = &of;
-    let all: Vec<f64> = (classes.iter())
-        .flat_map(|&c| components.iter().flat_map(move |&e| of(c, e)))
-        .collect();
-    all.iter().sum::<f64>() / all.len() as f64
+    let (mut total, mut weight) = (0.0, 0.0);
+    for i in 0..selection.len() {
+        let w = selection.weight(i);
+        for &e in components {
+            for v in of(i, e) {
+                total += w * v;
+                weight += w;
+            }
+        }
+    }
+    total / weight
 }
 
-/// Mean diag (AᵀA)⁻¹ over the I and over the Q, U unknowns of `classes` for the
-/// monochromatic matrix with the same samples; NaN, which the finite checks refuse, if
-/// it fails. Beside the dense QR, from a Cholesky factorization of its normal matrix (well
-/// conditioned: cond(A) ≈ 20 for uniform phases); beside the structured solver, from the
-/// same solver on the monochromatic layout, one block of iterations per class.
-fn monochromatic_variances(pipeline: &Pipeline, classes: &[usize]) -> (f64, f64) {
+/// Mean diag (AᵀA)⁻¹ over the I and over the Q, U unknowns of the evaluated classes for
+/// the monochromatic matrix with the same samples. Beside the dense QR, from a Cholesky
+/// factorization of its normal matrix (well conditioned: cond(A) ≈ 20 for uniform
+/// phases; NaN, which the finite checks refuse, if it fails); beside the structured
+/// solver, from the same solver on the monochromatic layout, one block of iterations per
+/// class (error when it does not converge).
+fn monochromatic_variances(
+    pipeline: &Pipeline,
+    selection: &Selection,
+) -> Result<(f64, f64), SimError> {
     let layout = Layout {
         kind: Reconstruction::Monochromatic,
         n_sub: 1,
         ..pipeline.layout
     };
+    let column = |c: usize, e: usize| layout.broadband_columns(c, e)[0];
     let diagonal = if matches!(pipeline.solver, Solver::Dense(_)) {
         let a = layout.design_matrix(&pipeline.seq, pipeline.phi0, &[1.0]);
         normal_inverse_diagonal(&a).unwrap_or_else(|| vec![f64::NAN; a.ncols()])
@@ -120,23 +132,21 @@ fn monochromatic_variances(pipeline: &Pipeline, classes: &[usize]) -> (f64, f64)
             pipeline.phi0,
             &[1.0],
             pipeline.config.n_phases,
-        );
+        )?;
         let mut diagonal = vec![f64::NAN; layout.n_unknowns()];
-        if let Ok(solver) = solver {
-            for &c in classes {
-                let columns: Vec<usize> =
-                    (0..6).map(|e| layout.broadband_columns(c, e)[0]).collect();
-                for (&col, v) in columns.iter().zip(column_variances(&solver, &columns)) {
-                    diagonal[col] = v;
-                }
+        for &c in selection.classes() {
+            let columns: Vec<usize> = (0..6).map(|e| column(c, e)).collect();
+            for (&col, v) in columns.iter().zip(column_variances(&solver, &columns)?) {
+                diagonal[col] = v;
             }
         }
         diagonal
     };
+    let classes = selection.classes();
     let mean = |components: &[usize]| {
-        mean_variance(classes, components, |c, e| {
-            vec![diagonal[layout.broadband_columns(c, e)[0]]]
+        mean_variance(selection, components, |i, e| {
+            vec![diagonal[column(classes[i], e)]]
         })
     };
-    (mean(&I_COMPONENTS), mean(&POL_COMPONENTS))
+    Ok((mean(&I_COMPONENTS), mean(&POL_COMPONENTS)))
 }

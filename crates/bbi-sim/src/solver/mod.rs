@@ -1,6 +1,7 @@
 //! Least-squares reconstruction of one design matrix, set up once per configuration and
-//! reused for every map: the dense QR (the reference, and what the exact engine needs)
-//! or the structured, block-preconditioned CGLS that scales to QUBIC-size arrays.
+//! reused for every map: the dense QR (the reference) or the structured,
+//! block-preconditioned CGLS that scales to QUBIC-size arrays; both give the exact engine
+//! its pseudo-inverse rows.
 
 mod blocks;
 mod dense;
@@ -115,18 +116,16 @@ impl Solver {
         }
     }
 
-    /// cᵀ(AᵀA)⁻¹c of up to [`WIDTH`] combinations alone (their variances per σ_s²; NaN
-    /// if the iteration fails): the diagonal of [`Self::covariance_of`], which the
-    /// structured solver reaches in about half the iterations.
-    pub fn variances_of(&self, combinations: &[Vec<(usize, f64)>]) -> Vec<f64> {
+    /// cᵀ(AᵀA)⁻¹c of up to [`WIDTH`] combinations alone (their variances per σ_s²): the
+    /// diagonal of [`Self::covariance_of`], which the structured solver reaches in about
+    /// half the iterations; error when it does not converge.
+    pub fn variances_of(&self, combinations: &[Vec<(usize, f64)>]) -> Result<Vec<f64>, SimError> {
         match self {
             Self::Dense(d) => {
                 let cov = d.covariance_of(combinations);
-                (0..combinations.len()).map(|k| cov[k][k]).collect()
+                Ok((0..combinations.len()).map(|k| cov[k][k]).collect())
             }
-            Self::Iterative(i) => i
-                .variances_of(combinations)
-                .unwrap_or_else(|_| vec![f64::NAN; combinations.len()]),
+            Self::Iterative(i) => i.variances_of(combinations),
         }
     }
 

@@ -15,6 +15,7 @@ use std::ops::Range;
 use std::sync::OnceLock;
 
 use bbi_physics::{Bandpass, Beam, PhaseLaw};
+use bbi_results::EXACT_SCALARS;
 use bbi_sim::{
     ExactBin, ExactResult, ExactSummary, HornArray, McConfig, McResult, Pipeline, Reconstruction,
     Sensitivity, SpectrumRow, exact, run,
@@ -1116,20 +1117,23 @@ fn print_penalties(turns: f64, n: usize) {
 /// The structured solver's pseudo-inverse rows (conjugate gradients to a relative residual
 /// of 1e-10, mapped through the well-conditioned preconditioned matrix) give the dense
 /// QR's expectations, with and without photon noise and for the three design matrices:
-/// every band power and noise bias to 1e-7 of its bin's scale, the noise penalties (whose
-/// monochromatic reference comes from the same solver) to 1e-7, I→P leakage (an
-/// amplitude ratio: 3e-7 with delay lines, 1e-15 with achromatic shifters) to 1e-4 or
-/// 1e-9, the rows' own relative error, whichever is larger (measured: 1.6e-10 for the
-/// achromatic case). The condition numbers differ by definition (the structured one is
-/// its blocks').
+/// every scalar but the condition number (the structured one is its blocks', by
+/// definition) to 1e-5 relative, every band power and noise bias to 1e-7 of its bin's TT.
+/// Below 1e-5 relative a scalar may differ by the rows' own error on it: 1e-13 with delay
+/// lines (leakage 3e-7, measured 1e-12 apart), 3e-8 for the achromatic case, whose errors
+/// are rounding with the QR and the rows' error with the conjugate gradients (measured:
+/// leakage 1.6e-10, vis_rel_err_pol 1.1e-8, an amplitude ratio to the weaker polarization).
 #[test]
 fn structured_solver_gives_the_dense_expectations() {
     let cases = [
-        noisy(paper(PhaseLaw::Linear, 5, None)),
-        paper(PhaseLaw::Linear, 3, Some(Reconstruction::Full)),
-        paper(PhaseLaw::Constant, 1, None),
+        (noisy(paper(PhaseLaw::Linear, 5, None)), 1e-13),
+        (
+            noisy(paper(PhaseLaw::Linear, 3, Some(Reconstruction::Full))),
+            1e-13,
+        ),
+        (paper(PhaseLaw::Constant, 1, None), 3e-8),
     ];
-    for config in cases {
+    for (config, floor) in cases {
         let with = |solver| {
             exact_of(&McConfig {
                 solver,
@@ -1141,36 +1145,14 @@ fn structured_solver_gives_the_dense_expectations() {
             with(bbi_sim::SolverChoice::Dense),
             with(bbi_sim::SolverChoice::Iterative),
         );
-        let (d, s) = (&dense.summary, &structured.summary);
-        let close = |a: f64, b: f64, tolerance: f64| {
-            (a - b).abs() <= (tolerance * a.abs().max(b.abs())).max(1e-9)
-        };
-        for (name, a, b, tolerance) in [
-            ("leakage", d.leakage, s.leakage, 1e-4),
-            (
-                "noise_penalty_i",
-                d.noise_penalty_i,
-                s.noise_penalty_i,
-                1e-7,
-            ),
-            (
-                "noise_penalty_pol",
-                d.noise_penalty_pol,
-                s.noise_penalty_pol,
-                1e-7,
-            ),
-            (
-                "noise_penalty_pol_broadband",
-                d.noise_penalty_pol_broadband,
-                s.noise_penalty_pol_broadband,
-                1e-7,
-            ),
-            ("r_spurious", d.r_spurious, s.r_spurious, 1e-6),
-        ] {
+        let values = dense.summary.values().into_iter();
+        let scalars = values.zip(structured.summary.values()).zip(&EXACT_SCALARS);
+        for ((a, b), q) in scalars.filter(|(_, q)| q.name != "condition_number") {
             assert!(
-                close(a, b, tolerance),
-                "{:?} {name}: {a:e} vs {b:e}",
-                config.phase_law
+                (a - b).abs() <= (1e-5 * a.abs().max(b.abs())).max(floor),
+                "{:?} {}: {a:e} vs {b:e}",
+                config.phase_law,
+                q.name
             );
         }
         assert_eq!(dense.bins.len(), structured.bins.len());
@@ -1198,7 +1180,8 @@ fn structured_solver_gives_the_dense_expectations() {
 
 /// `exact_bins` evaluates whole ℓ bins spread over the instrument's, the first and the
 /// last included: each bin it reports is the full evaluation's bin, its width and ΔC_ℓ^BI
-/// included, to rounding; asking for every bin is the full evaluation.
+/// included, to rounding; the array's scalars weigh each bin by the bins it stands for;
+/// asking for every bin is the full evaluation.
 #[test]
 fn a_bin_subset_reports_bins_of_the_full_evaluation() {
     let config = McConfig {
@@ -1227,6 +1210,34 @@ fn a_bin_subset_reports_bins_of_the_full_evaluation() {
                 bin.ell
             );
         }
+    }
+    // The array's scalars from the 3 bins, each standing for 2.5, 4 and 2.5 bins: the
+    // weighted mean of the bins' TT bias and the fits with ΔC²/w.
+    let weights = [2.5, 4.0, 2.5];
+    let bias: f64 = (some.bins.iter().zip(weights))
+        .map(|(b, w)| w * (b.cl_rec_tt / b.cl_true_tt - 1.0).abs())
+        .sum::<f64>()
+        / 9.0;
+    let template: Vec<f64> = some.bins.iter().map(|b| b.tensor_bb_r1).collect();
+    let spurious: Vec<f64> = some
+        .bins
+        .iter()
+        .map(|b| b.cl_rec_bb - b.cl_true_bb)
+        .collect();
+    let delta_cl: Vec<f64> = (some.bins.iter().zip(weights))
+        .map(|(b, w)| b.delta_cl_bi_bb / f64::sqrt(w))
+        .collect();
+    let r = bbi_physics::r_spurious(&template, &spurious, &delta_cl).unwrap();
+    let sigma = bbi_physics::sigma_r(&template, &delta_cl).unwrap();
+    for (name, got, want) in [
+        ("bias_tt", some.summary.bias_tt, bias),
+        ("r_spurious", some.summary.r_spurious, r),
+        ("sigma_r", some.summary.sigma_r, sigma),
+    ] {
+        assert!(
+            (got - want).abs() <= 1e-12 * want.abs(),
+            "{name}: {got:e} vs {want:e}"
+        );
     }
     let all = with(9);
     assert_eq!(all.bins, full.bins);

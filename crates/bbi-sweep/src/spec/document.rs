@@ -4,9 +4,7 @@
 use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
 
-use bbi_results::{
-    DEFAULT_ROW_GROUP_POINTS, MAX_POINTS, OMITTED_AT_DEFAULT, PARAMS, Spec, Value, param_index,
-};
+use bbi_results::{DEFAULT_ROW_GROUP_POINTS, MAX_POINTS, PARAMS, Spec, Value, param_index};
 use toml::de::{DeTable, DeValue};
 
 use super::{ELL_DEF, Parser, Val, floats};
@@ -74,8 +72,7 @@ fn declared_dims(axes: Option<&Val<'_>>, zip: Option<&Val<'_>>) -> Vec<(String, 
 /// registry default.
 fn fill_defaults(fixed: &mut BTreeMap<String, Value>, owner: &HashMap<usize, String>) {
     for (i, def) in PARAMS.iter().enumerate() {
-        let omitted = OMITTED_AT_DEFAULT.contains(&def.name) && !fixed.contains_key(def.name);
-        if !omitted && (!owner.contains_key(&i) || fixed.contains_key(def.name)) {
+        if !owner.contains_key(&i) || fixed.contains_key(def.name) {
             fixed
                 .entry(def.name.to_owned())
                 .or_insert_with(|| def.default.value());

@@ -140,16 +140,14 @@ impl Parser<'_> {
         let mut problems = Vec::new();
         for (prefix, filter) in filters {
             for (param, wanted) in filter {
-                let default = param_index(param).map(|i| PARAMS[i].default.value());
-                let in_dims: Vec<&Value> = (spec.dims.iter())
-                    .filter_map(|d| d.get(param))
-                    .flatten()
-                    .collect();
                 let present: Vec<&Value> = match spec.fixed.get(param) {
                     Some(v) => vec![v],
-                    // Neither fixed nor varied: a parameter left out at its default.
-                    None if in_dims.is_empty() => default.iter().collect(),
-                    None => in_dims,
+                    None => spec
+                        .dims
+                        .iter()
+                        .filter_map(|d| d.get(param))
+                        .flatten()
+                        .collect(),
                 };
                 if !wanted.iter().any(|w| present.iter().any(|p| p.matches(w))) {
                     let shown: Vec<String> = present.iter().map(ToString::to_string).collect();

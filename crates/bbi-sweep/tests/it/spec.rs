@@ -343,14 +343,15 @@ where = { phase_law = ["linear"], n_subbands = [3, 5] }
         e.contains(r#"t.toml:10:1: exact = [[exact]]: given, but "exact" is not in stages"#),
         "{e}"
     );
-    // A spec without the exact stage keeps the hash it had before the stage existed.
+    // A spec without the exact stage has no exact filters in its normalized JSON.
     let without = text
         .split("[[exact]]")
         .next()
         .unwrap()
         .replace(r#""exact", "#, "");
     let json = parse_spec(&without, "t.toml").unwrap().normalized_json();
-    assert!(!json.contains("exact"), "{json}");
+    assert!(!json.contains("exact_where"), "{json}");
+    assert!(json.contains(r#""exact_bins":0"#), "{json}");
 }
 
 #[test]
