@@ -61,10 +61,11 @@ pub struct Args {
     #[arg(long, value_name = "DEG", allow_hyphen_values = true,
           default_value_t = ParamSet::defaults().f(P::ImagerFwhmDeg))]
     imager_fwhm_deg: f64,
-    /// ℓ bins evaluated, each with all its baseline classes: 0 = all; n = n bins spread
-    /// evenly over the instrument's. The cost grows with the classes evaluated; QUBIC's
-    /// 400 horns (179 bins, 760 classes, the structured solver) fit with a few. The
-    /// scalars (leakage, biases, r) are then over those bins, a sample of the array's.
+    /// ℓ bins evaluated, each with all its baseline classes: 0 = all; n = n bins evenly
+    /// spaced in the instrument's list, the first and the last included. Each reported bin
+    /// is exact; the scalars (leakage, biases, r) weigh each bin by the bins it stands for
+    /// and are then estimates of the array's. The cost grows with the classes evaluated;
+    /// QUBIC's 400 horns (179 bins, 760 classes, the structured solver) fit with a few.
     #[arg(long, value_name = "N", allow_hyphen_values = true,
           default_value_t = ParamSet::defaults().count(P::ExactBins))]
     exact_bins: usize,
