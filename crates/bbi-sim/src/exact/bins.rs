@@ -28,8 +28,8 @@ pub(crate) fn evaluate(
     let bins = ell_bins(pipeline, operator, moments, sensitivity, selection)?;
     // Sums over classes and means over bins weigh each by the bins it stands for.
     let sum = |f: &dyn Fn(&ClassMoments) -> f64| {
-        (moments.iter().enumerate())
-            .map(|(i, m)| selection.weight(i) * f(m))
+        (selection.weighted())
+            .map(|(i, w)| w * f(&moments[i]))
             .sum::<f64>()
     };
     let bin_weights = selection.bin_weights();
@@ -98,11 +98,10 @@ fn ell_bins(
     selection: &Selection,
 ) -> Result<Vec<ExactBin>, SimError> {
     let beam = &pipeline.beam;
-    let classes: Vec<_> = (selection.classes().iter())
-        .map(|&c| pipeline.classes[c].clone())
-        .collect();
-    let ranges = bin_ranges(&classes);
-    let ells: Vec<f64> = ranges.iter().map(|r| classes[r.start].ell()).collect();
+    // The i-th evaluated class.
+    let class = |i: usize| &pipeline.classes[selection.classes()[i]];
+    let ranges = selection.ranges();
+    let ells: Vec<f64> = ranges.iter().map(|r| class(r.start).ell()).collect();
     // A bin's width is its own in the instrument's tiling of ℓ, whichever bins are evaluated.
     let all = &pipeline.classes;
     let all_ells: Vec<f64> = bin_ranges(all).iter().map(|r| all[r.start].ell()).collect();
@@ -117,14 +116,14 @@ fn ell_bins(
             let n = range.len() as f64;
             let mean = |f: &dyn Fn(usize) -> f64| range.clone().map(f).sum::<f64>() / n;
             let kernel = |c: usize| {
-                let class = selection.classes()[c];
-                pipeline.engine.expected_power(class).kernel
+                let global = selection.classes()[c];
+                pipeline.engine.expected_power(global).kernel
             };
             let power = |c: usize, f: &dyn Fn(&ClassMoments) -> f64| f(&moments[c]) / kernel(c);
             let sigma2 = pipeline.noise_sigma * pipeline.noise_sigma;
             let noise = |x: usize| mean(&|c| sigma2 * operator.noise_variance(x, c) / kernel(c));
             let kappa1 = bbi_physics::kappa1(beam, bandpass, ell)?;
-            let n_eq = mean(&|c| classes[c].n_eq() as f64);
+            let n_eq = mean(&|c| class(c).n_eq() as f64);
             let lensing_bb = mean(&|c| power(c, &|m| m.lensing_bb));
             let mut bin = ExactBin {
                 ell,

@@ -54,15 +54,19 @@ pub(crate) fn penalties(
                 .collect())
         })
         .collect::<Result<Vec<Vec<Vec<f64>>>, SimError>>()?;
-    let own =
-        |components: &[usize]| mean_variance(selection, components, |i, e| diagonals[i][e].clone());
+    let diagonals = &diagonals;
+    let own = |components: &[usize]| {
+        mean_variance(selection, |i| {
+            (components.iter()).flat_map(move |&e| diagonals[i][e].iter().copied())
+        })
+    };
     // The broadband rows' variances: Re + Im of I, and of E and B, whose sum is that of Q
     // and U (a rotation), so per component half of one, a quarter of the other.
     let broadband = |x: &[usize], components: &[usize]| {
         let per_component = 1.0 / components.len() as f64;
-        mean_variance(selection, &[0], |i, _| {
+        mean_variance(selection, |i| {
             let sum: f64 = x.iter().map(|&x| operator.noise_variance(x, i)).sum();
-            vec![sum * per_component]
+            std::iter::once(sum * per_component)
         })
     };
     let (mono_i, mono_pol) = monochromatic_variances(pipeline, selection)?;
@@ -85,21 +89,17 @@ fn column_variances(solver: &Solver, columns: &[usize]) -> Result<Vec<f64>, SimE
     Ok(out)
 }
 
-/// Mean of the variances `of(i, component)` lists for the `i`-th evaluated class and each
-/// of `components`, every class weighted by the bins its bin stands for.
-fn mean_variance(
+/// Mean of the variances `of(i)` yields for the `i`-th evaluated class, every class
+/// weighted by the bins its bin stands for.
+fn mean_variance<V: IntoIterator<Item = f64>>(
     selection: &Selection,
-    components: &[usize],
-    of: impl Fn(usize, usize) -> Vec<f64>,
+    of: impl Fn(usize) -> V,
 ) -> f64 {
     let (mut total, mut weight) = (0.0, 0.0);
-    for i in 0..selection.len() {
-        let w = selection.weight(i);
-        for &e in components {
-            for v in of(i, e) {
-                total += w * v;
-                weight += w;
-            }
+    for (i, w) in selection.weighted() {
+        for v in of(i) {
+            total += w * v;
+            weight += w;
         }
     }
     total / weight
@@ -142,10 +142,10 @@ fn monochromatic_variances(
         }
         diagonal
     };
-    let classes = selection.classes();
+    let (classes, diagonal, column) = (selection.classes(), &diagonal, &column);
     let mean = |components: &[usize]| {
-        mean_variance(selection, components, |i, e| {
-            vec![diagonal[column(classes[i], e)]]
+        mean_variance(selection, |i| {
+            (components.iter()).map(move |&e| diagonal[column(classes[i], e)])
         })
     };
     Ok((mean(&I_COMPONENTS), mean(&POL_COMPONENTS)))

@@ -10,6 +10,8 @@
 //! around it: a trapezoid rule over the bin list, whose weights the array's sums and
 //! means take.
 
+use std::ops::Range;
+
 use crate::BaselineClass;
 use crate::estimate::bin_ranges;
 
@@ -17,12 +19,11 @@ use crate::estimate::bin_ranges;
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Selection {
     classes: Vec<usize>,
-    /// Per evaluated class, the number of the instrument's bins its bin stands for.
-    weights: Vec<f64>,
-    /// The evaluated bins' places in the instrument's bin list, and the number of its
-    /// bins each stands for.
+    /// The evaluated bins: their places in the instrument's bin list, the number of its
+    /// bins each stands for, and their classes' places in `classes`.
     bins: Vec<usize>,
     bin_weights: Vec<f64>,
+    ranges: Vec<Range<usize>>,
     /// Per pipeline class, its place in `classes` (None when not evaluated).
     local: Vec<Option<usize>>,
 }
@@ -59,10 +60,11 @@ impl Selection {
             (positions, weights)
         };
         let mut chosen = Vec::new();
-        let mut weights = Vec::new();
-        for (&b, &w) in positions.iter().zip(&bin_weights) {
+        let mut ranges = Vec::with_capacity(positions.len());
+        for &b in &positions {
+            let start = chosen.len();
             chosen.extend(bins[b].clone());
-            weights.resize(chosen.len(), w);
+            ranges.push(start..chosen.len());
         }
         let mut local = vec![None; classes.len()];
         for (i, &c) in chosen.iter().enumerate() {
@@ -70,9 +72,9 @@ impl Selection {
         }
         Self {
             classes: chosen,
-            weights,
             bins: positions,
             bin_weights,
+            ranges,
             local,
         }
     }
@@ -88,10 +90,16 @@ impl Selection {
         &self.bin_weights
     }
 
-    /// The number of the instrument's bins the `i`-th evaluated class's bin stands for (1
-    /// when every bin is evaluated).
-    pub(crate) fn weight(&self, i: usize) -> f64 {
-        self.weights[i]
+    /// Per evaluated bin, its classes' places among the evaluated ones (runs of equal |u|).
+    pub(crate) fn ranges(&self) -> &[Range<usize>] {
+        &self.ranges
+    }
+
+    /// Every evaluated class's place with the number of the instrument's bins its bin
+    /// stands for (1 when every bin is evaluated), in order.
+    pub(crate) fn weighted(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        (self.ranges.iter().zip(&self.bin_weights))
+            .flat_map(|(r, &w)| r.clone().map(move |i| (i, w)))
     }
 
     /// Number of classes evaluated.
@@ -127,7 +135,9 @@ mod tests {
         let all = Selection::new(&classes, 0);
         assert_eq!(all.classes(), (0..24).collect::<Vec<_>>());
         assert_eq!(Selection::new(&classes, 9), all);
-        assert!((0..24).all(|i| all.weight(i) == 1.0));
+        let weights = |s: &Selection| s.weighted().map(|(_, w)| w).collect::<Vec<_>>();
+        assert!(all.weighted().map(|(i, _)| i).eq(0..24));
+        assert!(weights(&all).iter().all(|&w| w == 1.0));
         let some = Selection::new(&classes, 3);
         // Bins 0, 4 and 8, whose classes are 0..2, 10..12 and 22..24; bin 4 stands for
         // bins 2 to 6, the ends for 2.5 each (9 in all).
@@ -138,10 +148,10 @@ mod tests {
         assert_eq!(some.len(), 6);
         assert_eq!(some.bins(), [0, 4, 8]);
         assert_eq!(some.bin_weights(), [2.5, 4.0, 2.5]);
-        let weights: Vec<f64> = (0..6).map(|i| some.weight(i)).collect();
-        assert_eq!(weights, [2.5, 2.5, 4.0, 4.0, 2.5, 2.5]);
+        assert_eq!(weights(&some), [2.5, 2.5, 4.0, 4.0, 2.5, 2.5]);
+        assert_eq!(some.ranges(), [0..2, 2..4, 4..6]);
         let middle = Selection::new(&classes, 1);
         assert_eq!(middle.classes(), [10, 11]);
-        assert_eq!(middle.weight(0), 9.0);
+        assert_eq!(weights(&middle)[0], 9.0);
     }
 }

@@ -121,10 +121,10 @@ impl Solver {
     /// half the iterations; error when it does not converge.
     pub fn variances_of(&self, combinations: &[Vec<(usize, f64)>]) -> Result<Vec<f64>, SimError> {
         match self {
-            Self::Dense(d) => {
-                let cov = d.covariance_of(combinations);
-                Ok((0..combinations.len()).map(|k| cov[k][k]).collect())
-            }
+            // One at a time: the k² cross terms of the Gram matrix are not needed.
+            Self::Dense(d) => Ok((combinations.iter())
+                .map(|c| d.covariance_of(std::slice::from_ref(c))[0][0])
+                .collect()),
             Self::Iterative(i) => i.variances_of(combinations),
         }
     }
