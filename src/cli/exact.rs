@@ -20,12 +20,18 @@ fn fields_help() -> String {
     let mut out = String::from(
         "Output (table: a `#` header echoing the configuration, the scalars one per line, then \
          the ℓ bins; json: one object with the scalars at the top level, `elapsed_s`, \
-         `reconstruction`, a `config` object and `bins`, a list of objects; csv: a header \
+         `reconstruction`, `solver`, a `config` object and `bins`, a list of objects; csv: a header \
          line and a value line of the scalars and the configuration):\n",
     );
     for q in &EXACT_SCALARS {
         field_line(&mut out, q.name, q.doc);
     }
+    field_line(
+        &mut out,
+        "solver",
+        "solver of the pseudo-inverse rows: dense-qr, or block-cgls (conjugate gradients, \
+         rows to 1e-9); --solver auto takes block-cgls above 5000 unknowns",
+    );
     field_line(&mut out, "elapsed_s", "wall time in s");
     out.push_str("\nFields of each bin (the exact_spectra.parquet columns):\n");
     for q in &EXACT_BIN_COLUMNS {
@@ -115,6 +121,7 @@ fn json(config: &McConfig, echo: Echo, result: &ExactResult) -> anyhow::Result<S
         .collect();
     object.insert("elapsed_s".into(), result.summary.elapsed_s.into());
     object.insert("reconstruction".into(), reconstruction_name(config).into());
+    object.insert("solver".into(), result.summary.solver.into());
     object.insert("config".into(), super::mc::echo_object(echo));
     let bins: Vec<Value> = result
         .bins
@@ -158,6 +165,7 @@ fn table(echo: &[(&'static str, Value)], result: &ExactResult) -> String {
     for (q, v) in EXACT_SCALARS.iter().zip(result.summary.values()) {
         let _ = writeln!(out, "{:<26} {}", q.name, text(q, v));
     }
+    let _ = writeln!(out, "{:<26} {}", "solver", result.summary.solver);
     let _ = writeln!(out, "{:<26} {:.3}", "elapsed_s", result.summary.elapsed_s);
     let shown: Vec<usize> = TABLE_BIN_COLUMNS
         .iter()
@@ -185,7 +193,8 @@ fn csv(echo: &[(&'static str, Value)], result: &ExactResult) -> String {
         .zip(result.summary.values())
         .map(|(q, v)| text(q, v))
         .collect();
-    names.push("elapsed_s");
+    names.extend(["solver", "elapsed_s"]);
+    values.push(result.summary.solver.to_owned());
     values.push(format!("{:.3}", result.summary.elapsed_s));
     super::mc::echo_csv(echo, &mut names, &mut values);
     format!("{}\n{}\n", names.join(","), values.join(","))

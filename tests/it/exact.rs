@@ -30,6 +30,7 @@ fn json_has_the_scalars_and_the_bins() {
     }
     assert_eq!(v["n_unknowns"], 384);
     assert_eq!(v["reconstruction"], "extended");
+    assert_eq!(v["solver"], "dense-qr", "auto at 384 unknowns");
     assert!(v["config"].get("n_maps").is_none(), "no maps are drawn");
     let bins = v["bins"].as_array().expect("bins");
     // 4×4 horns at 8 λ: the 24 classes fall into 9 distinct |u|.
@@ -73,6 +74,7 @@ fn a_bin_subset_runs_with_the_structured_solver() {
     let classes: u64 = bins.iter().map(|b| b["n_classes"].as_u64().unwrap()).sum();
     assert_eq!(classes, 12, "{v}");
     assert_eq!(v["config"]["exact_bins"], 5);
+    assert_eq!(v["solver"], "block-cgls");
     // Delay lines with the extended matrix: I → P leakage at the 1e-7 to 1e-6 level.
     let leakage = v["leakage"].as_f64().unwrap();
     assert!((1e-8..1e-5).contains(&leakage), "{leakage}");

@@ -2,8 +2,8 @@
 //! extended matrix with 5 sub-bands, N_d = 4× unknowns, 32 frequency nodes, 100 maps)
 //! end to end and by stage. Goal: the whole run under 2 s on one core. The exact engine
 //! beside a 20-map Monte-Carlo of the same configuration, for the paper's configuration
-//! and for the constant-law monochromatic one. The same run on 36 and 64 horns (goal for
-//! 64: under 5 s).
+//! and for the constant-law monochromatic one. The same run on 36 and 64 horns, with either
+//! solver and beside the exact engine (goal for 64: under 5 s).
 
 use std::hint::black_box;
 
@@ -61,8 +61,10 @@ fn bench(c: &mut Criterion) {
 
 /// The paper's configuration (linear shifters, extended matrix, 5 sub-bands, 100 maps)
 /// on larger square arrays: how the Monte-Carlo scales with the number of horns, with
-/// the dense QR and with the structured solver (larger arrays: README, CLI timings).
+/// the dense QR and with the structured solver; then the exact engine of the same
+/// instruments (larger arrays: README, CLI timings).
 fn bench_horns(c: &mut Criterion) {
+    let sensitivity = Sensitivity::default();
     let mut group = c.benchmark_group("mc_horns_100_maps");
     group.sample_size(10);
     for n_horns in [16, 36, 64] {
@@ -79,6 +81,15 @@ fn bench_horns(c: &mut Criterion) {
                 b.iter(|| run(black_box(&config)).unwrap());
             });
         }
+    }
+    group.finish();
+    let mut group = c.benchmark_group("exact_horns");
+    group.sample_size(10);
+    for n_horns in [16, 36, 64] {
+        let config = McConfig { n_horns, ..paper() };
+        group.bench_function(format!("{n_horns}_horns"), |b| {
+            b.iter(|| exact(black_box(&config), &sensitivity).unwrap());
+        });
     }
     group.finish();
 }

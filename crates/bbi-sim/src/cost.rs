@@ -28,8 +28,9 @@ const ITERATIONS: f64 = 52.0;
 pub struct Cost {
     /// Peak memory in bytes (design matrix and its factorization, samples, sky modes).
     pub bytes: f64,
-    /// CPU time in core-seconds: a fitted model, within a factor 2 of the measured runs
-    /// it was fitted to (docs/physics.md, §Cost model).
+    /// CPU time in core-seconds: a fitted model, within a factor 1.5 of the runs it was
+    /// fitted to; slower hosts of the same machine type take up to 3× longer
+    /// (docs/physics.md, §Cost model).
     pub core_seconds: f64,
     /// Unknowns of the design matrix.
     pub n_unknowns: f64,
@@ -95,7 +96,7 @@ impl McConfig {
         let bytes = shared + solver_bytes;
         // Seconds per unit of work, fitted to `bbi mc` on 16, 36 and 64 horns (monochromatic
         // and 5 sub-bands, 1 and 41 maps) on one core of the 2-core machine; the model is
-        // within a factor 2 of every one of them (docs/physics.md, §Cost model).
+        // within a factor 1.5 of every one of them there (docs/physics.md, §Cost model).
         // The iterative solver's terms: the class blocks' QR, and per map its passes over
         // the terms (two solves of about 50 iterations, each one A and one Aᵀ), fitted
         // to 64 and 144 horns.
@@ -123,8 +124,9 @@ impl McConfig {
                 block_pass * solves,
             )
         } else {
+            // The QR; the condition number's Lanczos steps are O(n²) each.
             (
-                1.5e-10 * n_unknowns * n_unknowns * (n_samples + n_unknowns),
+                1.5e-10 * n_unknowns * n_unknowns * n_samples,
                 2e-10 * n_samples * n_unknowns,
             )
         };

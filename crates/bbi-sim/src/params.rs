@@ -228,11 +228,16 @@ mod tests {
     use crate::{ExactBin, ExactSummary};
 
     /// The declared output order matches the structs field by field: each value sits
-    /// under its declared name in the serialized struct.
+    /// under its declared name in the serialized struct, whose only other fields are the
+    /// wall time and the solver's name.
     fn assert_declared_order(json: &serde_json::Value, names: &[&str], values: &[f64]) {
         let object = json.as_object().expect("an object");
+        let undeclared = ["elapsed_s", "solver"];
         assert_eq!(
-            object.len() - usize::from(object.contains_key("elapsed_s")),
+            object
+                .keys()
+                .filter(|k| !undeclared.contains(&k.as_str()))
+                .count(),
             names.len()
         );
         for (name, value) in names.iter().zip(values) {
@@ -267,6 +272,7 @@ mod tests {
             r_spurious: next(),
             sigma_r: next(),
             sigma_r_reconstructed: next(),
+            solver: "dense-qr",
             elapsed_s: 0.5,
         };
         let names: Vec<&str> = EXACT_SCALARS.iter().map(|q| q.name).collect();

@@ -66,6 +66,7 @@ pub(crate) fn evaluate(
         eb_leakage: ratio(sum(&|m| m.rec[2].ee()), sum(&|m| m.truth[1].ee())),
         eb_leakage_reconstruction: ratio(sum(&|m| m.err[2].ee()), sum(&|m| m.truth[1].ee())),
         condition_number: pipeline.condition_number(),
+        solver: pipeline.solver_name(),
         n_unknowns: pipeline.n_unknowns(),
         n_samples: pipeline.n_samples(),
         noise_penalty_i: penalties.i,

@@ -50,8 +50,11 @@ pub struct ExactSummary {
     pub eb_leakage: f64,
     /// The reconstruction's share: Σ E|V̂_B − V_B|² / Σ E|V_E|² on the E-only sky.
     pub eb_leakage_reconstruction: f64,
-    /// Condition number of the design matrix.
+    /// Condition number of the design matrix (of its class blocks with the structured
+    /// solver).
     pub condition_number: f64,
+    /// Solver of the pseudo-inverse rows: `dense-qr` or `block-cgls`.
+    pub solver: &'static str,
     /// Unknowns of the design matrix.
     pub n_unknowns: usize,
     /// Bolometer samples N_d.

@@ -24,6 +24,8 @@ use faer::linalg::triangular_solve::{
 use faer::{Accum, Conj, Mat, MatRef, Par, Side};
 use nalgebra::DMatrix;
 
+use super::dot;
+use super::lanczos::largest_eigenvalue;
 use crate::SimError;
 use crate::design::MAX_CONDITION_NUMBER;
 
@@ -37,15 +39,15 @@ pub struct DenseQr {
 
 impl DenseQr {
     /// Factors `a` (N_d × n, N_d ≥ n). Error when it is singular or its condition number
-    /// (σ_max/σ_min, from the singular values of R) exceeds [`MAX_CONDITION_NUMBER`].
+    /// (σ_max/σ_min of R, by Lanczos) exceeds [`MAX_CONDITION_NUMBER`].
     pub fn new(a: &DMatrix<f64>) -> Result<Self, SimError> {
         let (m, n) = a.shape();
         // faer's QR factors its own copy: no second one here.
         let (qr, condition_number, r_inv) = isolated(|| {
             let qr = MatRef::from_column_major_slice(a.as_slice(), m, n).qr();
-            let condition_number = condition_number(qr.thin_R());
             let mut r_inv = Mat::<f64>::identity(n, n);
             solve_upper_triangular_in_place(qr.thin_R(), r_inv.as_mut(), Par::Seq);
+            let condition_number = condition_number(qr.thin_R(), r_inv.as_ref());
             (qr, condition_number, to_nalgebra(r_inv.as_ref()))
         });
         if condition_number.is_nan() || condition_number > MAX_CONDITION_NUMBER {
@@ -118,7 +120,6 @@ impl DenseQr {
                     .collect()
             })
             .collect();
-        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| x * y).sum();
         (projected.iter())
             .map(|a| projected.iter().map(|b| dot(a, b)).collect())
             .collect()
@@ -149,15 +150,39 @@ pub(crate) fn normal_inverse_diagonal(a: &DMatrix<f64>) -> Option<Vec<f64>> {
     })
 }
 
-/// σ_max/σ_min of the triangular factor (that of A); ∞ when singular, NaN when the SVD
-/// fails.
-fn condition_number(r: MatRef<'_, f64>) -> f64 {
-    let Ok(sv) = r.singular_values() else {
+/// σ_max/σ_min of the triangular factor R (that of A), σ_max(R)·σ_max(R⁻¹) =
+/// √(λ_max(RᵀR)·λ_max(R⁻ᵀR⁻¹)) by Lanczos on each (four products with an n × n
+/// triangle a step, where an SVD of R costs O(n³)), each at least the largest column
+/// norm (an exact lower bound, should the start vector miss the top singular vector).
+/// ∞ when R has a zero pivot or R⁻¹ overflows; NaN when R is not finite.
+fn condition_number(r: MatRef<'_, f64>, r_inv: MatRef<'_, f64>) -> f64 {
+    let n = r.nrows();
+    let finite = |m: MatRef<'_, f64>| (0..n).all(|j| m.col(j).iter().all(|x| x.is_finite()));
+    if !finite(r) {
         return f64::NAN;
+    }
+    if (0..n).any(|i| r[(i, i)] == 0.0) || !finite(r_inv) {
+        return f64::INFINITY;
+    }
+    let largest_singular_value = |m: MatRef<'_, f64>| {
+        let widest = (0..n).map(|j| m.col(j).norm_l2()).fold(0.0, f64::max);
+        let (mut y, mut z) = (Mat::<f64>::zeros(n, 1), Mat::<f64>::zeros(n, 1));
+        let (lambda, _) = largest_eigenvalue(n, |x| {
+            let x = MatRef::from_column_major_slice(x, n, 1);
+            matmul(y.as_mut(), Accum::Replace, m, x, 1.0, Par::Seq);
+            matmul(
+                z.as_mut(),
+                Accum::Replace,
+                m.transpose(),
+                y.as_ref(),
+                1.0,
+                Par::Seq,
+            );
+            z.col(0).iter().copied().collect()
+        });
+        lambda.sqrt().max(widest)
     };
-    let max = sv.iter().copied().fold(0.0, f64::max);
-    let min = sv.iter().copied().fold(f64::INFINITY, f64::min);
-    if min > 0.0 { max / min } else { f64::INFINITY }
+    largest_singular_value(r) * largest_singular_value(r_inv)
 }
 
 /// Runs `f` on a thread of its own and returns its result (a panic is passed on).
@@ -238,6 +263,34 @@ mod tests {
         let sv = a.singular_values();
         let expected = sv.max() / sv.min();
         assert!((cond / expected - 1.0).abs() < 1e-8, "{cond} vs {expected}");
+    }
+
+    /// Lanczos against nalgebra's SVD of A on an ill-conditioned 600 × 200 matrix (both
+    /// carry an error of about cond·ε = 2e-11 in σ_min).
+    #[test]
+    fn condition_number_is_that_of_the_svd() {
+        // `tall`'s modular noise has rank below 200; a hashed one has not.
+        let hash = |i: usize, j: usize| {
+            let mut z = ((i * 200 + j) as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let a = DMatrix::from_fn(600, 200, |i, j| {
+            if j == 199 {
+                hash(i, 0) + 1e-5 * hash(i, j)
+            } else {
+                hash(i, j)
+            }
+        });
+        let sv = a.singular_values();
+        let expected = sv.max() / sv.min();
+        let cond = DenseQr::new(&a).unwrap().condition_number();
+        assert!(expected > 1e4, "{expected}");
+        assert!(
+            (cond / expected - 1.0).abs() < 1e-10,
+            "{cond} vs {expected}"
+        );
     }
 
     #[test]

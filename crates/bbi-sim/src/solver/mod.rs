@@ -5,6 +5,7 @@
 
 mod blocks;
 mod dense;
+mod lanczos;
 mod operator;
 
 use bbi_results::SolverChoice;
@@ -149,4 +150,9 @@ impl Solver {
         }
         Ok(out)
     }
+}
+
+/// The dot product of two vectors of one length.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
