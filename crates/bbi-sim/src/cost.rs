@@ -304,11 +304,10 @@ struct ExactSizes {
 
 impl ExactSizes {
     /// Bytes of each part, with the parameter that drives it (none: the setup's): the
-    /// setup, the broadband
-    /// pseudo-inverse rows (and their padded copy), the sampler's coefficients of
-    /// [`SAMPLE_CHUNK`] samples sorted by band integral (16 B each, twice), the weights on the band integrals, the
-    /// node-basis weights of every point and its mirror (k ≤ n_freq) and the kernel
-    /// samples grouped by mode.
+    /// setup, the broadband pseudo-inverse rows (and their padded copy), the sampler's
+    /// coefficients of [`SAMPLE_CHUNK`] samples sorted by band integral (16 B each,
+    /// twice), the weights on the band integrals, the node-basis weights of every point
+    /// and its mirror (k ≤ n_freq) and the kernel samples grouped by mode.
     fn memory_terms(&self) -> [(f64, Option<(&'static str, &'static str)>); 6] {
         let n_z = 3.0 * (self.n_classes + 1.0) * self.n_delta;
         [

@@ -5,7 +5,7 @@ use crate::design::Layout;
 use crate::exact::operator::Operator;
 use crate::exact::selection::Selection;
 use crate::pipeline::Pipeline;
-use crate::solver::{Solver, WIDTH, normal_inverse_diagonal};
+use crate::solver::{Solver, normal_inverse_diagonal};
 use crate::{Reconstruction, SimError, SolverChoice};
 
 /// Noise penalties (variance ratios) of one configuration.
@@ -78,15 +78,11 @@ pub(crate) fn penalties(
     })
 }
 
-/// diag (AᵀA)⁻¹ at `columns`, [`WIDTH`] columns a solve (one block of iterations for
-/// the structured solver).
+/// diag (AᵀA)⁻¹ at `columns` (a block of iterations per [`crate::solver::WIDTH`] of
+/// them for the structured solver).
 fn column_variances(solver: &Solver, columns: &[usize]) -> Result<Vec<f64>, SimError> {
-    let mut out = Vec::with_capacity(columns.len());
-    for chunk in columns.chunks(WIDTH) {
-        let singles: Vec<Vec<(usize, f64)>> = chunk.iter().map(|&c| vec![(c, 1.0)]).collect();
-        out.extend(solver.variances_of(&singles)?);
-    }
-    Ok(out)
+    let singles: Vec<Vec<(usize, f64)>> = columns.iter().map(|&c| vec![(c, 1.0)]).collect();
+    solver.variances_of(&singles)
 }
 
 /// Mean of the variances `of(i)` yields for the `i`-th evaluated class, every class

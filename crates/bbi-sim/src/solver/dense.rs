@@ -269,20 +269,13 @@ mod tests {
     /// carry an error of about cond·ε = 2e-11 in σ_min).
     #[test]
     fn condition_number_is_that_of_the_svd() {
-        // `tall`'s modular noise has rank below 200; a hashed one has not.
-        let hash = |i: usize, j: usize| {
-            let mut z = ((i * 200 + j) as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
-        let a = DMatrix::from_fn(600, 200, |i, j| {
-            if j == 199 {
-                hash(i, 0) + 1e-5 * hash(i, j)
-            } else {
-                hash(i, j)
-            }
-        });
+        use rand::rngs::StdRng;
+        use rand::{RngExt, SeedableRng};
+        // `tall`'s modular noise has rank below 200; random entries have not.
+        let mut rng = StdRng::seed_from_u64(7);
+        let mut a = DMatrix::from_fn(600, 200, |_, _| rng.random_range(-0.5..0.5));
+        let nearly_first = a.column(0) + a.column(199) * 1e-5;
+        a.set_column(199, &nearly_first);
         let sv = a.singular_values();
         let expected = sv.max() / sv.min();
         let cond = DenseQr::new(&a).unwrap().condition_number();

@@ -4,6 +4,8 @@
 //! dense solver's set-up at 64 horns.
 
 use nalgebra::{DMatrix, SymmetricEigen};
+use rand::rngs::StdRng;
+use rand::{RngExt, SeedableRng};
 
 use super::dot;
 
@@ -51,7 +53,8 @@ pub(super) fn largest_eigenvalue(
         }
         let norm = dot(&w, &w).sqrt();
         let steps = basis.len();
-        if !norm.is_finite() || alpha.iter().any(|a| !a.is_finite()) {
+        // A non-finite w makes its reorthogonalized norm NaN.
+        if !norm.is_finite() {
             return (f64::NAN, steps);
         }
         let last_step = norm == 0.0 || steps == n;
@@ -85,18 +88,11 @@ fn top_ritz_pair(alpha: &[f64], beta: &[f64]) -> (f64, f64) {
     (eigen.eigenvalues[top], eigen.eigenvectors[(k - 1, top)])
 }
 
-/// A unit vector of zero-mean pseudo-random entries (SplitMix64), so that it has a
+/// A unit vector of zero-mean pseudo-random entries from a fixed seed, so that it has a
 /// component along every eigenvector of the design matrices' factors.
 fn start_vector(n: usize) -> Vec<f64> {
-    let raw: Vec<f64> = (0..n as u64)
-        .map(|i| {
-            let mut z = (i + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^= z >> 31;
-            (z >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        })
-        .collect();
+    let mut rng = StdRng::seed_from_u64(1);
+    let raw: Vec<f64> = (0..n).map(|_| rng.random_range(-0.5..0.5)).collect();
     let norm = dot(&raw, &raw).sqrt();
     raw.into_iter().map(|x| x / norm).collect()
 }

@@ -117,16 +117,22 @@ impl Solver {
         }
     }
 
-    /// cᵀ(AᵀA)⁻¹c of up to [`WIDTH`] combinations alone (their variances per σ_s²): the
-    /// diagonal of [`Self::covariance_of`], which the structured solver reaches in about
-    /// half the iterations; error when it does not converge.
+    /// cᵀ(AᵀA)⁻¹c of combinations alone (their variances per σ_s²): the diagonal of
+    /// [`Self::covariance_of`], which the structured solver reaches in about half the
+    /// iterations, by blocks of [`WIDTH`] combinations; error when one does not converge.
     pub fn variances_of(&self, combinations: &[Vec<(usize, f64)>]) -> Result<Vec<f64>, SimError> {
         match self {
             // One at a time: the k² cross terms of the Gram matrix are not needed.
             Self::Dense(d) => Ok((combinations.iter())
                 .map(|c| d.covariance_of(std::slice::from_ref(c))[0][0])
                 .collect()),
-            Self::Iterative(i) => i.variances_of(combinations),
+            Self::Iterative(i) => {
+                let mut out = Vec::with_capacity(combinations.len());
+                for block in combinations.chunks(WIDTH) {
+                    out.extend(i.variances_of(block)?);
+                }
+                Ok(out)
+            }
         }
     }
 
