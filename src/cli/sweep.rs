@@ -215,8 +215,10 @@ fn failed_values(spec: &Spec, failures: &[(u64, String)], limit: usize) -> Strin
 }
 
 /// The `--dry-run` report (written at once, so that `| head` does not break it).
-fn dry_run(spec: &Spec, shard: Option<Shard>, threads: usize) -> String {
+fn dry_run(spec: &Spec, shard: Option<Shard>, threads: usize) -> anyhow::Result<String> {
     let e = estimate(spec, shard);
+    let factor = e.host_factor().context("timing the calibration run")?;
+    let scale = factor.unwrap_or(1.0);
     let grid = Grid::new(spec);
     let mut lines = vec![
         format!(
@@ -238,10 +240,11 @@ fn dry_run(spec: &Spec, shard: Option<Shard>, threads: usize) -> String {
             e.n_mc_points
         ),
         format!(
-            "estimated cost: {} of CPU (~{} on {threads} threads); memory up to {} per MC \
+            "estimated cost: {} of CPU (~{} on {threads} threads{}); memory up to {} per MC \
              or exact point, {} with {threads} points at once",
-            human_seconds(e.core_seconds),
-            human_seconds(e.core_seconds / threads as f64),
+            human_seconds(e.core_seconds * scale),
+            human_seconds(e.core_seconds * scale / threads as f64),
+            calibration_note(factor, e.core_seconds),
             human_bytes(e.max_point_bytes),
             human_bytes(e.max_point_bytes * threads as f64)
         ),
@@ -262,7 +265,17 @@ fn dry_run(spec: &Spec, shard: Option<Shard>, threads: usize) -> String {
     if e.n_points > 5 {
         lines.push(format!("  ... {} more", e.n_points - 5));
     }
-    lines.join("\n") + "\n"
+    Ok(lines.join("\n") + "\n")
+}
+
+/// How the CPU time was scaled from the cost model, when it was.
+fn calibration_note(factor: Option<f64>, model_seconds: f64) -> String {
+    factor.map_or_else(String::new, |f| {
+        format!(
+            "; the cost model's {} × {f:.2}, this host's speed timed now",
+            human_seconds(model_seconds)
+        )
+    })
 }
 
 pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
@@ -280,7 +293,7 @@ pub fn run(args: &Args) -> anyhow::Result<ExitCode> {
             validate_points(&spec, args.shard).map_err(|e| UsageError(e.to_string()))?;
             check_memory(&spec, args.shard, 1, "--threads")
                 .map_err(|e| UsageError(e.to_string()))?;
-            Ok(dry_run(&spec, args.shard, pool.current_num_threads()))
+            dry_run(&spec, args.shard, pool.current_num_threads())
         })?;
         say(&report)?;
         return Ok(ExitCode::SUCCESS);

@@ -72,6 +72,32 @@ fn dry_run_prints_count_cost_and_first_rows() {
     );
 }
 
+/// A dry run with MC or exact points scales the cost model by a timed calibration run and
+/// says by how much; one of analytic points only prints the model's estimate unscaled.
+#[test]
+fn dry_run_scales_the_estimate_by_a_calibration_run_only_with_heavy_points() {
+    let out = text(&run_ok(&["sweep", SMOKE, "--dry-run"]).stdout);
+    let note = out
+        .split("the cost model's ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("no calibration note in {out}"));
+    let factor: f64 = note
+        .split(" × ")
+        .nth(1)
+        .and_then(|rest| rest.split(',').next())
+        .unwrap_or_else(|| panic!("no scale factor in {out}"))
+        .parse()
+        .unwrap();
+    assert!(factor.is_finite() && factor > 0.0, "{out}");
+    let dir = scratch("dry-run-analytic");
+    let analytic = "name = \"analytic\"\nseed = 1\nstages = [\"analytic\"]\n\
+                    ell = { linspace = [20, 300, 4] }\n[fixed]\nn_horns = 64\n";
+    let spec = spec_file(&dir, "analytic.toml", analytic);
+    let out = text(&run_ok(&["sweep", path_str(&spec), "--dry-run"]).stdout);
+    assert!(out.contains("estimated cost:"), "{out}");
+    assert!(!out.contains("cost model's"), "{out}");
+}
+
 /// Points per shard of the smoke sweep split `count` ways, from the library's plan.
 fn shard_sizes(count: u64) -> Vec<u64> {
     let spec = load_spec(Path::new(SMOKE)).unwrap();

@@ -29,8 +29,8 @@ pub struct Cost {
     /// Peak memory in bytes (design matrix and its factorization, samples, sky modes).
     pub bytes: f64,
     /// CPU time in core-seconds: a fitted model, within a factor 1.5 of the runs it was
-    /// fitted to; slower hosts of the same machine type take up to 3× longer
-    /// (docs/physics.md, §Cost model).
+    /// fitted to; slower hosts of the same machine type take up to 4.9× longer, which
+    /// [`crate::host_factor`] measures (docs/physics.md, §Cost model).
     pub core_seconds: f64,
     /// Unknowns of the design matrix.
     pub n_unknowns: f64,

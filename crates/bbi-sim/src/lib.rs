@@ -11,9 +11,11 @@
 //! paper's configuration) returns an [`McResult`]: [`McSummary`] scalars plus binned
 //! [`SpectrumRow`]s and per-class [`ClassRow`]s. [`Pipeline`] exposes the stages (sky,
 //! visibilities, samples, solve) for benchmarks and tests. Everything is deterministic
-//! given `McConfig::seed` and single-threaded.
+//! given `McConfig::seed` and single-threaded, but [`host_factor`], which times a run to
+//! scale the cost model to the host.
 
 mod array;
+mod calibration;
 mod config;
 mod cost;
 mod design;
@@ -31,6 +33,7 @@ mod spectrum;
 pub use array::{BaselineClass, HornArray};
 pub use bbi_results::PhaseScheme;
 pub use bbi_results::SolverChoice;
+pub use calibration::host_factor;
 pub use config::{
     ClassRow, McConfig, McResult, McSummary, Reconstruction, SampleCount, SimError, SpectrumRow,
 };

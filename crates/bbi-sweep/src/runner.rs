@@ -202,6 +202,16 @@ impl Estimate {
         e
     }
 
+    /// How many times longer than the cost model says work takes on this host now, from
+    /// one timed run ([`bbi_sim::host_factor`]); `None` without MC or exact points, whose
+    /// analytic stage is too cheap to be worth timing.
+    pub fn host_factor(&self) -> Result<Option<f64>, bbi_sim::SimError> {
+        if self.n_mc_points + self.n_exact_points == 0 {
+            return Ok(None);
+        }
+        bbi_sim::host_factor().map(Some)
+    }
+
     /// Two disjoint sets of points together.
     fn and(self, other: Self) -> Self {
         Self {
