@@ -58,6 +58,7 @@ fn dry_run_prints_count_cost_and_first_rows() {
     let s = text(&out.stdout);
     assert!(s.contains("sweep smoke: 32 points"), "{s}");
     assert!(s.contains("estimated cost:"), "{s}");
+    assert_scaled_by_a_timed_factor(&s);
     assert!(
         s.contains("point 0: bandwidth=0.1 bandpass=gaussian n_subbands=1 fwhm_deg=10"),
         "{s}"
@@ -72,11 +73,9 @@ fn dry_run_prints_count_cost_and_first_rows() {
     );
 }
 
-/// A dry run with MC or exact points scales the cost model by a timed calibration run and
-/// says by how much; one of analytic points only prints the model's estimate unscaled.
-#[test]
-fn dry_run_scales_the_estimate_by_a_calibration_run_only_with_heavy_points() {
-    let out = text(&run_ok(&["sweep", SMOKE, "--dry-run"]).stdout);
+/// A dry run with MC or exact points (`out`) scales the cost model by a timed calibration
+/// run and says by how much.
+fn assert_scaled_by_a_timed_factor(out: &str) {
     let note = out
         .split("the cost model's ")
         .nth(1)
@@ -89,6 +88,11 @@ fn dry_run_scales_the_estimate_by_a_calibration_run_only_with_heavy_points() {
         .parse()
         .unwrap();
     assert!(factor.is_finite() && factor > 0.0, "{out}");
+}
+
+/// A dry run of analytic points only prints the model's estimate unscaled: it times nothing.
+#[test]
+fn dry_run_of_analytic_points_only_prints_the_model_unscaled() {
     let dir = scratch("dry-run-analytic");
     let analytic = "name = \"analytic\"\nseed = 1\nstages = [\"analytic\"]\n\
                     ell = { linspace = [20, 300, 4] }\n[fixed]\nn_horns = 64\n";

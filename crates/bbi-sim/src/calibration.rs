@@ -5,8 +5,6 @@
 //! coefficients are right within a factor 2 everywhere. `--dry-run` therefore times a
 //! small run of its own and scales its estimates by that run's measured/estimated ratio.
 
-use std::time::Instant;
-
 use bbi_physics::PhaseLaw;
 
 use crate::{McConfig, SimError};
@@ -34,10 +32,7 @@ const RUNS: usize = 3;
 pub fn host_factor() -> Result<f64, SimError> {
     let config = calibration_config();
     let mut seconds = (0..RUNS)
-        .map(|_| {
-            let start = Instant::now();
-            crate::run(&config).map(|_| start.elapsed().as_secs_f64())
-        })
+        .map(|_| crate::run(&config).map(|r| r.summary.elapsed_s))
         .collect::<Result<Vec<_>, _>>()?;
     seconds.sort_by(f64::total_cmp);
     Ok(seconds[RUNS / 2] / config.cost().core_seconds)
