@@ -1,9 +1,10 @@
 //! The paper's configuration (16 horns, 15°, 90 GHz, 20% Gaussian band, linear shifters,
 //! extended matrix with 5 sub-bands, N_d = 4× unknowns, 32 frequency nodes, 100 maps)
-//! end to end and by stage. Goal: the whole run under 2 s on one core. The exact engine
+//! end to end and by stage (goal: the whole run under 2 s). The exact engine
 //! beside a 20-map Monte-Carlo of the same configuration, for the paper's configuration
 //! and for the constant-law monochromatic one. The same run on 36 and 64 horns, with either
-//! solver and beside the exact engine (goal for 64: under 5 s).
+//! solver and beside the exact engine (goal for 64: under 5 s on 2 cores). A run alone
+//! uses every core; the 64-horn runs again on one thread, as a sweep's point runs them.
 
 use std::hint::black_box;
 
@@ -91,6 +92,30 @@ fn bench_horns(c: &mut Criterion) {
             b.iter(|| exact(black_box(&config), &sensitivity).unwrap());
         });
     }
+    group.finish();
+    bench_one_thread(c, &sensitivity);
+}
+
+/// The 64-horn runs as a sweep's point runs them (inside a one-thread rayon pool), beside
+/// the runs alone above (every core).
+fn bench_one_thread(c: &mut Criterion, sensitivity: &Sensitivity) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .unwrap();
+    let config = McConfig {
+        n_horns: 64,
+        solver: SolverChoice::Dense,
+        ..paper()
+    };
+    let mut group = c.benchmark_group("one_thread");
+    group.sample_size(10);
+    group.bench_function("mc_64_horns_dense", |b| {
+        b.iter(|| pool.install(|| run(black_box(&config)).unwrap()));
+    });
+    group.bench_function("exact_64_horns", |b| {
+        b.iter(|| pool.install(|| exact(black_box(&config), sensitivity).unwrap()));
+    });
     group.finish();
 }
 

@@ -7,6 +7,7 @@
 
 use bbi_physics::PhaseLaw;
 
+use crate::threads::on_fresh_threads;
 use crate::{McConfig, SimError};
 
 /// The timed run: the paper's 16 horns with delay lines, the extended matrix with 5
@@ -26,14 +27,17 @@ fn calibration_config() -> McConfig {
 /// Timed runs; their median keeps one hiccup of the host from setting the factor.
 const RUNS: usize = 3;
 
-/// The measured over the estimated time of a small Monte-Carlo run on the calling thread
+/// The measured over the estimated time of a small Monte-Carlo run on one thread
 /// (16 horns, delay lines, 5 sub-bands, 41 maps), the median of three: how many times
 /// longer than [`McConfig::cost`] says work takes here and now.
 pub fn host_factor() -> Result<f64, SimError> {
     let config = calibration_config();
-    let mut seconds = (0..RUNS)
-        .map(|_| crate::run(&config).map(|r| r.summary.elapsed_s))
-        .collect::<Result<Vec<_>, _>>()?;
+    // On one thread, as a sweep's point runs: the model estimates core-seconds.
+    let mut seconds = on_fresh_threads(1, || {
+        (0..RUNS)
+            .map(|_| crate::run(&config).map(|r| r.summary.elapsed_s))
+            .collect::<Result<Vec<_>, _>>()
+    })?;
     seconds.sort_by(f64::total_cmp);
     Ok(seconds[RUNS / 2] / config.cost().core_seconds)
 }

@@ -11,8 +11,11 @@
 //! paper's configuration) returns an [`McResult`]: [`McSummary`] scalars plus binned
 //! [`SpectrumRow`]s and per-class [`ClassRow`]s. [`Pipeline`] exposes the stages (sky,
 //! visibilities, samples, solve) for benchmarks and tests. Everything is deterministic
-//! given `McConfig::seed` and single-threaded, but [`host_factor`], which times a run to
-//! scale the cost model to the host.
+//! given `McConfig::seed` and the number of threads, but [`host_factor`], which times a
+//! run to scale the cost model to the host. A run alone uses every core rayon offers (its
+//! maps, the dense factorization and the exact engine's sums over sky modes in
+//! parallel); a run inside a rayon pool, as a sweep's point, one thread. The two agree to
+//! rounding (about 1e-11 relative).
 
 mod array;
 mod calibration;
@@ -29,6 +32,7 @@ mod samples;
 mod sky;
 mod solver;
 mod spectrum;
+mod threads;
 
 pub use array::{BaselineClass, HornArray};
 pub use bbi_results::PhaseScheme;

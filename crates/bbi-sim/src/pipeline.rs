@@ -20,6 +20,7 @@ use crate::samples::{MapSamples, Sampler};
 use crate::sky::{FreqNode, Sky, UvEngine, Visibilities};
 use crate::solver::{Convergence, Solver};
 use crate::spectrum::Spectrum;
+use crate::threads;
 use crate::{McConfig, McResult, Reconstruction, SimError};
 
 /// Independent random streams of one configuration (so that e.g. changing N_maps does
@@ -279,17 +280,27 @@ impl Pipeline {
         let mut s_i = DMatrix::zeros(n_d, n_maps);
         let mut s_p = DMatrix::zeros(n_d, n_maps);
         let mut s_n = DMatrix::zeros(n_d, if noisy { n_maps } else { 0 });
-        let mut truth = Vec::with_capacity(n_maps);
-        for m in 0..n_maps {
+        // Each map writes its own columns in place (column-major: one slice per map).
+        let noise_columns: Vec<Option<&mut [f64]>> = if noisy {
+            s_n.as_mut_slice().chunks_mut(n_d).map(Some).collect()
+        } else {
+            (0..n_maps).map(|_| None).collect()
+        };
+        let columns: Vec<_> = (s_i.as_mut_slice().chunks_mut(n_d))
+            .zip(s_p.as_mut_slice().chunks_mut(n_d))
+            .zip(noise_columns)
+            .enumerate()
+            .collect();
+        let truth = threads::map_all(columns, |(m, ((intensity, polarization), noise))| {
             let vis = self.visibilities_at(&self.sky(m), theta);
-            truth.push(self.true_broadband(&vis));
             let samples = self.samples(&vis);
-            s_i.column_mut(m).copy_from_slice(&samples.intensity);
-            s_p.column_mut(m).copy_from_slice(&samples.polarization);
-            if noisy {
-                s_n.column_mut(m).copy_from_slice(&self.noise_at(m, theta));
+            intensity.copy_from_slice(&samples.intensity);
+            polarization.copy_from_slice(&samples.polarization);
+            if let Some(noise) = noise {
+                noise.copy_from_slice(&self.noise_at(m, theta));
             }
-        }
+            self.true_broadband(&vis)
+        });
         let mut convergence = Convergence::default();
         let mut per_map = |s: &DMatrix<f64>| -> Result<Vec<Vec<[Complex64; 3]>>, SimError> {
             let (x, how) = self.solve(s)?;
@@ -378,9 +389,12 @@ fn ell_reach(classes: &[crate::BaselineClass], nodes: &[FreqNode], beam: &Beam) 
         .fold(0.0, f64::max)
 }
 
-/// Runs one configuration: deterministic given `config.seed`, single-threaded, so the
-/// result does not depend on how many runs execute in parallel. `elapsed_s` includes the
-/// setup (validation, design-matrix factorization, kernels).
+/// Runs one configuration: deterministic given `config.seed` and the number of threads.
+/// Alone, its maps and its
+/// dense factorization run on every core; as a sweep's point (inside a rayon pool), on one
+/// thread, which agrees with the run alone to rounding (about 1e-11 relative).
+/// `elapsed_s` is wall time and includes the setup (validation, design-matrix
+/// factorization, kernels).
 pub fn run(config: &McConfig) -> Result<McResult, SimError> {
     let start = Instant::now();
     let pipeline = Pipeline::new(config)?;

@@ -16,6 +16,7 @@ use crate::exact::selection::Selection;
 use crate::pipeline::Pipeline;
 use crate::sky::{ModeEntry, ModeMoments};
 use crate::spectrum::Spectrum;
+use crate::threads;
 
 /// Contributions of the TT, EE, BB and TE parts of the sky spectrum to one moment.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -64,6 +65,11 @@ pub(crate) struct Templates<'a> {
     pub(crate) lensing: &'a Spectrum,
 }
 
+/// Mode blocks summed apart (in parallel for a run alone) and then added in order: a
+/// fixed number, so that the sums do not depend on the threads, and enough to share out
+/// evenly on up to 16 cores.
+const MODE_BLOCKS: usize = 16;
+
 /// Exact moments of the pipeline's configuration for each class of `selection` (the
 /// classes of `operator`'s rows), in its order.
 pub(crate) fn class_moments(
@@ -72,52 +78,108 @@ pub(crate) fn class_moments(
     templates: &Templates<'_>,
     selection: &Selection,
 ) -> Vec<ClassMoments> {
-    let n_classes = selection.len();
-    let n_freq = pipeline.nodes.len();
-    let weights: Vec<f64> = pipeline.nodes.iter().map(|n| n.w).collect();
-    let angles: Vec<(f64, f64)> = (selection.classes().iter())
-        .map(|&c| (2.0 * pipeline.classes[c].angle()).sin_cos())
-        .collect();
     let (starts, entries) = pipeline.engine.entries_by_mode();
-    let modes = pipeline.engine.mode_moments();
-    let step2 = pipeline.uv_step * pipeline.uv_step;
-    let mut out = vec![ClassMoments::default(); n_classes];
+    let context = Context {
+        pipeline,
+        operator,
+        templates,
+        selection,
+        starts: &starts,
+        entries: &entries,
+        weights: pipeline.nodes.iter().map(|n| n.w).collect(),
+        angles: (selection.classes().iter())
+            .map(|&c| (2.0 * pipeline.classes[c].angle()).sin_cos())
+            .collect(),
+    };
+    let n_modes = pipeline.engine.mode_moments().len();
+    // Whole chunks per block, so that the chunks are those of a single block.
+    let per_block = n_modes.div_ceil(MODE_BLOCKS).div_ceil(CHUNK) * CHUNK;
+    let blocks = (0..MODE_BLOCKS)
+        .map(|b| (b * per_block).min(n_modes)..((b + 1) * per_block).min(n_modes))
+        .collect();
+    let blocks = threads::map_all(blocks, |modes| context.block_moments(modes));
+    let mut out = vec![ClassMoments::default(); selection.len()];
     let mut sums = RowSums::new(operator.n_rows);
-    let mut projected = Projected::new(operator.n_rows);
-    let mut chunk = ChiChunk::new(operator);
-    let mut truth = vec![(0.0, 0.0); n_classes];
-    let mut touched = Vec::new();
-    for first in (0..modes.len()).step_by(CHUNK) {
-        let last = (first + CHUNK).min(modes.len());
-        let here = |j: usize| &entries[starts[j]..starts[j + 1]];
-        chunk.fill(operator, n_freq, (first..last).map(here));
-        for (j, mode) in modes.iter().enumerate().take(last).skip(first) {
-            projected.of(chunk.column(j - first), mode);
-            truth_kernels(
-                here(j),
-                n_freq,
-                selection,
-                &weights,
-                &mut truth,
-                &mut touched,
-            );
-            sums.mask(&touched, n_classes, 0.0);
-            sums.add(&projected, mode);
-            sums.mask(&touched, n_classes, 1.0);
-            if touched.is_empty() {
-                continue;
-            }
-            let bb = [templates.tensor, templates.lensing].map(|t| t.cl(mode.ell).bb * step2);
-            for &c in &touched {
-                let rec = projected.class_rows(c, n_classes);
-                let true_rows = true_rows(truth[c], angles[c], mode);
-                add_truth(&mut out[c], &rec, &true_rows, mode, bb);
-                truth[c] = (0.0, 0.0);
-            }
+    for (block_out, block_sums) in blocks {
+        for (total, part) in out.iter_mut().zip(&block_out) {
+            *total += *part;
         }
+        sums += &block_sums;
     }
     sums.finish(&mut out);
     out
+}
+
+/// What every block of modes reads.
+struct Context<'a> {
+    pipeline: &'a Pipeline,
+    operator: &'a Operator,
+    templates: &'a Templates<'a>,
+    selection: &'a Selection,
+    /// Mode j's kernel samples are `entries[starts[j]..starts[j + 1]]`.
+    starts: &'a [usize],
+    entries: &'a [ModeEntry],
+    /// Band weights w_f of the nodes.
+    weights: Vec<f64>,
+    /// (sin 2φ_c, cos 2φ_c) of each evaluated class.
+    angles: Vec<(f64, f64)>,
+}
+
+impl Context<'_> {
+    fn entries_of(&self, j: usize) -> &[ModeEntry] {
+        &self.entries[self.starts[j]..self.starts[j + 1]]
+    }
+
+    /// The truth's moments of `modes` per class and their row sums (not yet added into
+    /// the classes: [`RowSums::finish`]).
+    fn block_moments(&self, modes: std::ops::Range<usize>) -> (Vec<ClassMoments>, RowSums) {
+        let Self {
+            pipeline,
+            operator,
+            templates,
+            selection,
+            ..
+        } = *self;
+        let n_classes = selection.len();
+        let n_freq = pipeline.nodes.len();
+        let mode_moments = pipeline.engine.mode_moments();
+        let step2 = pipeline.uv_step * pipeline.uv_step;
+        let mut out = vec![ClassMoments::default(); n_classes];
+        let mut sums = RowSums::new(operator.n_rows);
+        let mut projected = Projected::new(operator.n_rows);
+        let mut chunk = ChiChunk::new(operator);
+        let mut truth = vec![(0.0, 0.0); n_classes];
+        let mut touched = Vec::new();
+        for first in modes.clone().step_by(CHUNK) {
+            let last = (first + CHUNK).min(modes.end);
+            chunk.fill(operator, n_freq, (first..last).map(|j| self.entries_of(j)));
+            for (j, mode) in mode_moments.iter().enumerate().take(last).skip(first) {
+                projected.of(chunk.column(j - first), mode);
+                truth_kernels(
+                    self.entries_of(j),
+                    n_freq,
+                    selection,
+                    &self.weights,
+                    &mut truth,
+                    &mut touched,
+                );
+                sums.mask(&touched, n_classes, 0.0);
+                sums.add(&projected, mode);
+                sums.mask(&touched, n_classes, 1.0);
+                if touched.is_empty() {
+                    continue;
+                }
+                let bb = [templates.tensor, templates.lensing].map(|t| t.cl(mode.ell).bb * step2);
+                for &c in &touched {
+                    let rec = projected.class_rows(c, n_classes);
+                    let true_rows = true_rows(truth[c], self.angles[c], mode);
+                    add_truth(&mut out[c], &rec, &true_rows, mode, bb);
+                    truth[c] = (0.0, 0.0);
+                }
+            }
+        }
+        (out, sums)
+    }
 }
 
 /// One mode's functionals of every output row projected on the mode's T, E and B
@@ -237,6 +299,43 @@ impl RowSums {
             }
             m.rec_te += parts(&self.rec_te, c);
         }
+    }
+}
+
+impl std::ops::AddAssign<&RowSums> for RowSums {
+    fn add_assign(&mut self, other: &RowSums) {
+        let pairs = (self.rec.iter_mut().zip(&other.rec))
+            .chain(self.err.iter_mut().zip(&other.err))
+            .chain(self.rec_te.iter_mut().zip(&other.rec_te));
+        for (total, part) in pairs {
+            for (x, y) in total.iter_mut().zip(part) {
+                *x += y;
+            }
+        }
+    }
+}
+
+impl std::ops::AddAssign for ClassMoments {
+    fn add_assign(&mut self, other: Self) {
+        // Destructured, so that a new field cannot be left out.
+        let Self {
+            rec,
+            truth,
+            err,
+            rec_te,
+            truth_te,
+            tensor_bb,
+            lensing_bb,
+        } = other;
+        for x in 0..3 {
+            self.rec[x] += rec[x];
+            self.truth[x] += truth[x];
+            self.err[x] += err[x];
+        }
+        self.rec_te += rec_te;
+        self.truth_te += truth_te;
+        self.tensor_bb += tensor_bb;
+        self.lensing_bb += lensing_bb;
     }
 }
 

@@ -15,11 +15,11 @@ use faer::{Mat, Par};
 use nalgebra::DMatrix;
 
 use super::Convergence;
-use super::dense::isolated;
 use super::operator::{DesignOperator, WIDTH};
 use crate::SimError;
 use crate::design::{Layout, MAX_CONDITION_NUMBER};
 use crate::phases::PhaseSequence;
+use crate::threads::isolated;
 
 /// Relative residual ‖Ãᵀr‖/‖Ãᵀb‖ at which the first pass stops: it bounds the relative
 /// error of the whitened solution by about 1e-10 × cond(Ã)² (measured: the broadband
@@ -90,7 +90,7 @@ impl BlockCgls {
         n_phases: usize,
     ) -> Result<Self, SimError> {
         let operator = DesignOperator::new(layout, seq, phi0, band_factor, n_phases);
-        let (blocks, sv_max, sv_min) = isolated(|| factor_blocks(&operator));
+        let (blocks, sv_max, sv_min) = isolated(|_| factor_blocks(&operator));
         let condition_number = if sv_min > 0.0 {
             sv_max / sv_min
         } else {

@@ -1,15 +1,12 @@
 //! The dense solver: the design matrix factored once and reused for every map,
 //! X̂ = R⁻¹QᵀS, Cov(X̂) = σ_s² (AᵀA)⁻¹ = σ_s² R⁻¹R⁻ᵀ.
 //!
-//! The factorization is faer's blocked Householder QR (single-threaded: sweep points run
-//! in parallel). Every faer call runs on a short-lived thread of its own ([`isolated`]):
-//! faer's assembly GEMM kernels return with the upper halves of the AVX registers in use,
-//! and the legacy-SSE code that runs afterwards on the same thread then pays a
-//! false-dependency penalty on every instruction (measured: the sweep's refined top-hat
-//! points ran 10× slower after the first Monte-Carlo or exact point on their thread). Q is never formed: a solve applies its reflectors to the samples, which
-//! costs less than forming Q and the pseudo-inverse once the maps are a few (and always
-//! for 64 horns and more). The rest of the pipeline keeps nalgebra matrices, copied in
-//! and out at the boundary.
+//! The factorization is faer's blocked Householder QR, on every core for a run alone and
+//! on one thread for a sweep's point (whose pool runs points in parallel), always on fresh
+//! threads of its own ([`isolated`]). Q is never formed: a solve applies its reflectors to
+//! the samples, which costs less than forming Q and the pseudo-inverse once the maps are
+//! a few (and always for 64 horns and more). The rest of the pipeline keeps nalgebra
+//! matrices, copied in and out at the boundary.
 
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::householder::{
@@ -28,6 +25,7 @@ use super::dot;
 use super::lanczos::largest_eigenvalue;
 use crate::SimError;
 use crate::design::MAX_CONDITION_NUMBER;
+use crate::threads::isolated;
 
 /// The factored design matrix: its QR factors, R⁻¹ and condition number.
 #[derive(Debug, Clone)]
@@ -43,11 +41,11 @@ impl DenseQr {
     pub fn new(a: &DMatrix<f64>) -> Result<Self, SimError> {
         let (m, n) = a.shape();
         // faer's QR factors its own copy: no second one here.
-        let (qr, condition_number, r_inv) = isolated(|| {
+        let (qr, condition_number, r_inv) = isolated(|par| {
             let qr = MatRef::from_column_major_slice(a.as_slice(), m, n).qr();
             let mut r_inv = Mat::<f64>::identity(n, n);
-            solve_upper_triangular_in_place(qr.thin_R(), r_inv.as_mut(), Par::Seq);
-            let condition_number = condition_number(qr.thin_R(), r_inv.as_ref());
+            solve_upper_triangular_in_place(qr.thin_R(), r_inv.as_mut(), par);
+            let condition_number = condition_number(qr.thin_R(), r_inv.as_ref(), par);
             (qr, condition_number, to_nalgebra(r_inv.as_ref()))
         });
         if condition_number.is_nan() || condition_number > MAX_CONDITION_NUMBER {
@@ -71,7 +69,7 @@ impl DenseQr {
 
     /// Least-squares solutions for every column of `samples` (N_d × n_maps).
     pub fn solve(&self, samples: &DMatrix<f64>) -> DMatrix<f64> {
-        isolated(|| {
+        isolated(|_| {
             let mut rhs = to_faer(samples);
             self.qr.solve_lstsq_in_place(rhs.as_mut());
             to_nalgebra(rhs.as_ref().subrows(0, self.r_inv.nrows()))
@@ -87,7 +85,7 @@ impl DenseQr {
         let top = DMatrix::from_fn(n, rows, |j, i| {
             c[i].iter().map(|&(row, w)| w * self.r_inv[(row, j)]).sum()
         });
-        isolated(|| {
+        isolated(|par| {
             let mut out = Mat::<f64>::zeros(m, rows);
             out.as_mut().subrows_mut(0, n).copy_from(to_faer(&top));
             let block = self.qr.Q_coeff().nrows();
@@ -101,7 +99,7 @@ impl DenseQr {
                 self.qr.Q_coeff(),
                 Conj::No,
                 out.as_mut(),
-                Par::Seq,
+                par,
                 MemStack::new(&mut buf),
             );
             DMatrix::from_fn(rows, m, |i, j| out[(j, i)])
@@ -132,20 +130,13 @@ impl DenseQr {
 /// monochromatic matrix (cond ≈ 20) and halves the flops of a QR.
 pub(crate) fn normal_inverse_diagonal(a: &DMatrix<f64>) -> Option<Vec<f64>> {
     let (m, n) = a.shape();
-    isolated(|| {
+    isolated(|par| {
         let a = MatRef::from_column_major_slice(a.as_slice(), m, n);
         let mut normal = Mat::<f64>::zeros(n, n);
-        matmul(
-            normal.as_mut(),
-            Accum::Replace,
-            a.transpose(),
-            a,
-            1.0,
-            Par::Seq,
-        );
+        matmul(normal.as_mut(), Accum::Replace, a.transpose(), a, 1.0, par);
         let llt = normal.llt(Side::Lower).ok()?;
         let mut l_inv = Mat::<f64>::identity(n, n);
-        solve_lower_triangular_in_place(llt.L(), l_inv.as_mut(), Par::Seq);
+        solve_lower_triangular_in_place(llt.L(), l_inv.as_mut(), par);
         Some((0..n).map(|j| l_inv.col(j).squared_norm_l2()).collect())
     })
 }
@@ -155,7 +146,7 @@ pub(crate) fn normal_inverse_diagonal(a: &DMatrix<f64>) -> Option<Vec<f64>> {
 /// triangle a step, where an SVD of R costs O(n³)), each at least the largest column
 /// norm (an exact lower bound, should the start vector miss the top singular vector).
 /// ∞ when R has a zero pivot or R⁻¹ overflows; NaN when R is not finite.
-fn condition_number(r: MatRef<'_, f64>, r_inv: MatRef<'_, f64>) -> f64 {
+fn condition_number(r: MatRef<'_, f64>, r_inv: MatRef<'_, f64>, par: Par) -> f64 {
     let n = r.nrows();
     let finite = |m: MatRef<'_, f64>| (0..n).all(|j| m.col(j).iter().all(|x| x.is_finite()));
     if !finite(r) {
@@ -169,29 +160,20 @@ fn condition_number(r: MatRef<'_, f64>, r_inv: MatRef<'_, f64>) -> f64 {
         let (mut y, mut z) = (Mat::<f64>::zeros(n, 1), Mat::<f64>::zeros(n, 1));
         let (lambda, _) = largest_eigenvalue(n, |x| {
             let x = MatRef::from_column_major_slice(x, n, 1);
-            matmul(y.as_mut(), Accum::Replace, m, x, 1.0, Par::Seq);
+            matmul(y.as_mut(), Accum::Replace, m, x, 1.0, par);
             matmul(
                 z.as_mut(),
                 Accum::Replace,
                 m.transpose(),
                 y.as_ref(),
                 1.0,
-                Par::Seq,
+                par,
             );
             z.col(0).iter().copied().collect()
         });
         lambda.sqrt().max(widest)
     };
     largest_singular_value(r) * largest_singular_value(r_inv)
-}
-
-/// Runs `f` on a thread of its own and returns its result (a panic is passed on).
-pub(super) fn isolated<T: Send>(f: impl FnOnce() -> T + Send) -> T {
-    std::thread::scope(|s| {
-        s.spawn(f)
-            .join()
-            .unwrap_or_else(|panic| std::panic::resume_unwind(panic))
-    })
 }
 
 fn to_faer(m: &DMatrix<f64>) -> Mat<f64> {

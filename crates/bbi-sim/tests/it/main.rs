@@ -5,3 +5,4 @@ mod acceptance;
 mod exact;
 mod focal;
 mod solver;
+mod threads;
