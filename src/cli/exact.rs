@@ -39,7 +39,10 @@ fn fields_help() -> String {
     }
     out + "\nNo map is drawn: the numbers are the expectations over the Gaussian sky that \
            `bbi mc` samples (same instrument flags, same seed ⇒ same phase sequence), so a \
-           Monte-Carlo mean converges to them as 1/√N_maps.\n\nExample:\n  bbi exact \
+           Monte-Carlo mean converges to them as 1/√N_maps.\n\nThreads: every core \
+           (RAYON_NUM_THREADS=N for fewer): the sums over sky modes and the\ndense QR run in \
+           parallel. A sweep runs each point on one thread; the two agree to\nrounding \
+           (~1e-11).\n\nExample:\n  bbi exact \
            --phase-law linear --n-subbands 5 --format json"
 }
 

@@ -27,6 +27,8 @@ Conventions (docs/conventions.md):
   phases     in turns: the N_φ values are Φ_m = 2π·range·m/N_φ at ν0, scaled by the
              shifter law f(ν/ν0)
 Defaults (the [default: …] values above) are the paper's §5 instrument.
+Threads: every core (RAYON_NUM_THREADS=N for fewer): the maps and the dense QR run in
+parallel. A sweep runs each point on one thread; the two agree to rounding (~1e-11).
 
 Example:
   bbi mc --n-horns 16 --fwhm-deg 15 --nu0-ghz 90 --bandwidth 0.2 --phase-law linear \\
