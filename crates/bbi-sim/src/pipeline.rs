@@ -281,25 +281,20 @@ impl Pipeline {
         let mut s_p = DMatrix::zeros(n_d, n_maps);
         let mut s_n = DMatrix::zeros(n_d, if noisy { n_maps } else { 0 });
         // Each map writes its own columns in place (column-major: one slice per map).
-        let noise_columns: Vec<Option<&mut [f64]>> = if noisy {
-            s_n.as_mut_slice().chunks_mut(n_d).map(Some).collect()
-        } else {
-            (0..n_maps).map(|_| None).collect()
-        };
         let columns: Vec<_> = (s_i.as_mut_slice().chunks_mut(n_d))
             .zip(s_p.as_mut_slice().chunks_mut(n_d))
-            .zip(noise_columns)
             .enumerate()
             .collect();
-        let truth = threads::map_all(columns, |(m, ((intensity, polarization), noise))| {
+        let truth = threads::map_all(columns, |(m, (intensity, polarization))| {
             let vis = self.visibilities_at(&self.sky(m), theta);
             let samples = self.samples(&vis);
             intensity.copy_from_slice(&samples.intensity);
             polarization.copy_from_slice(&samples.polarization);
-            if let Some(noise) = noise {
-                noise.copy_from_slice(&self.noise_at(m, theta));
-            }
             self.true_broadband(&vis)
+        });
+        let noise_columns = s_n.as_mut_slice().chunks_mut(n_d).enumerate().collect();
+        threads::map_all(noise_columns, |(m, noise)| {
+            noise.copy_from_slice(&self.noise_at(m, theta));
         });
         let mut convergence = Convergence::default();
         let mut per_map = |s: &DMatrix<f64>| -> Result<Vec<Vec<[Complex64; 3]>>, SimError> {
@@ -390,9 +385,9 @@ fn ell_reach(classes: &[crate::BaselineClass], nodes: &[FreqNode], beam: &Beam) 
 }
 
 /// Runs one configuration: deterministic given `config.seed` and the number of threads.
-/// Alone, its maps and its
-/// dense factorization run on every core; as a sweep's point (inside a rayon pool), on one
-/// thread, which agrees with the run alone to rounding (about 1e-11 relative).
+/// Alone, its maps and its dense factorization run on every core; as a sweep's point
+/// (inside a rayon pool), on one thread, which agrees with the run alone to rounding
+/// (about 1e-11 relative).
 /// `elapsed_s` is wall time and includes the setup (validation, design-matrix
 /// factorization, kernels).
 pub fn run(config: &McConfig) -> Result<McResult, SimError> {

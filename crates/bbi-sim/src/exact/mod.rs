@@ -152,9 +152,10 @@ pub struct ExactResult {
 /// its `exact_bins` selects: deterministic given its seed (which fixes the phase sequence)
 /// and the number of threads. Alone it runs on every core (the sums over sky modes, and
 /// the dense QR and its pseudo-inverse rows; the structured solver's iterations stay on
-/// one), as a sweep's point on one thread, which agrees with the run alone to rounding. The pseudo-inverse rows come from the solver `config.solver` picks: the
-/// dense QR (exact to rounding) or the structured solver's conjugate gradients (to its
-/// tolerance: 1e-9 of the rows).
+/// one), as a sweep's point on one thread, which agrees with the run alone to rounding.
+/// The pseudo-inverse rows come from the solver `config.solver` picks: the dense QR
+/// (exact to rounding) or the structured solver's conjugate gradients (to its tolerance:
+/// 1e-9 of the rows).
 pub fn exact(config: &McConfig, sensitivity: &Sensitivity) -> Result<ExactResult, SimError> {
     let start = Instant::now();
     let config = McConfig {
