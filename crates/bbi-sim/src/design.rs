@@ -6,6 +6,7 @@ use nalgebra::DMatrix;
 
 use crate::phases::{PhaseSequence, gamma};
 use crate::sky::FreqNode;
+use crate::threads;
 use crate::{Reconstruction, SimError};
 
 /// Design matrices above this condition number are rejected: the reconstruction error
@@ -145,7 +146,10 @@ impl Layout {
 
     /// The N_d × N_unknowns design matrix of a phase sequence: nominal phases at ν0
     /// φ0·δ for monochromatic columns, φ0·δ·f(x_m) for sub-band columns (`band_factor[m]`
-    /// = f(x_m) of the shifter law at the sub-band barycentres).
+    /// = f(x_m) of the shifter law at the sub-band barycentres). Blocks of
+    /// [`SAMPLE_BLOCK`] samples fill row by row in buffers of their own (in parallel for a
+    /// run alone), then go into the column-major matrix column by column: written in place,
+    /// every entry of a row would be a page apart from the next.
     pub fn design_matrix(
         &self,
         seq: &PhaseSequence,
@@ -153,43 +157,97 @@ impl Layout {
         band_factor: &[f64],
     ) -> DMatrix<f64> {
         let n_d = seq.n_samples();
-        let mut a = DMatrix::zeros(n_d, self.n_unknowns());
-        let kinds: Vec<ColumnKind> = (0..self.per_class()).map(|j| self.column_kind(j)).collect();
-        let max_delta = seq.max_delta();
-        // Row 0 the nominal phases, row 1 + m those of sub-band m.
-        let factors: Vec<Option<f64>> = std::iter::once(None)
-            .chain(band_factor.iter().copied().map(Some))
+        let n = self.n_unknowns();
+        let rows = DesignRows::new(self, seq, phi0, band_factor);
+        let blocks: Vec<_> = (0..n_d)
+            .step_by(SAMPLE_BLOCK)
+            .map(|k| k..(k + SAMPLE_BLOCK).min(n_d))
             .collect();
-        let trig = TrigTable::new(phi0, max_delta, &factors);
-        let row_of = |kind: &ColumnKind| kind.sub_band.map_or(0, |m| m + 1);
-        let mut used = vec![false; factors.len()];
-        for kind in &kinds {
-            used[row_of(kind)] = true;
-        }
-        let mut gammas = vec![[0.0; 8]; factors.len()];
-        for k in 0..n_d {
-            for term in seq.sample(k) {
-                let c = term.class as usize;
-                for (row, g) in gammas.iter_mut().enumerate().filter(|(row, _)| used[*row]) {
-                    *g = gamma(term.delta.map(|d| trig.sin_cos(row, d)));
-                }
-                for (j, kind) in kinds.iter().enumerate() {
-                    let g = &gammas[row_of(kind)];
-                    a[(k, self.class_column(c, j))] += term.weight * g[kind.component];
-                }
-            }
-            if self.auto_terms {
-                let col = self.auto_column();
-                a[(k, col)] = 1.0;
-                for t in seq.sample_auto(k) {
-                    let (s, c) = trig.sin_cos(0, t.delta);
-                    a[(k, col + 1)] += t.weight * c;
-                    a[(k, col + 2)] += t.weight * s;
+        let mut a = DMatrix::zeros(n_d, n);
+        for round in blocks.chunks(threads::run_threads()) {
+            let filled = threads::map_all(round.to_vec(), |samples| rows.block(samples));
+            for (samples, values) in round.iter().zip(filled) {
+                for (j, mut column) in a.column_iter_mut().enumerate() {
+                    let column = &mut column.as_mut_slice()[samples.clone()];
+                    for (i, x) in column.iter_mut().enumerate() {
+                        *x = values[i * n + j];
+                    }
                 }
             }
         }
         a
     }
+}
+
+/// Samples whose design-matrix rows [`Layout::design_matrix`] fills at once.
+const SAMPLE_BLOCK: usize = 256;
+
+/// What filling the rows of a design matrix reads.
+struct DesignRows<'a> {
+    layout: &'a Layout,
+    seq: &'a PhaseSequence,
+    kinds: Vec<ColumnKind>,
+    /// Row 0 the nominal phases, row 1 + m those of sub-band m.
+    trig: TrigTable,
+    /// Whether some column takes the phases of the trig row.
+    used: Vec<bool>,
+}
+
+impl<'a> DesignRows<'a> {
+    fn new(layout: &'a Layout, seq: &'a PhaseSequence, phi0: f64, band_factor: &[f64]) -> Self {
+        let kinds: Vec<ColumnKind> = (0..layout.per_class())
+            .map(|j| layout.column_kind(j))
+            .collect();
+        let factors: Vec<Option<f64>> = std::iter::once(None)
+            .chain(band_factor.iter().copied().map(Some))
+            .collect();
+        let mut used = vec![false; factors.len()];
+        for kind in &kinds {
+            used[trig_row(kind)] = true;
+        }
+        Self {
+            layout,
+            seq,
+            kinds,
+            trig: TrigTable::new(phi0, seq.max_delta(), &factors),
+            used,
+        }
+    }
+
+    /// The rows of `samples`, row-major.
+    fn block(&self, samples: std::ops::Range<usize>) -> Vec<f64> {
+        let (layout, trig) = (self.layout, &self.trig);
+        let n = layout.n_unknowns();
+        let mut out = vec![0.0; samples.len() * n];
+        let mut gammas = vec![[0.0; 8]; self.used.len()];
+        for (k, row) in samples.zip(out.chunks_exact_mut(n)) {
+            for term in self.seq.sample(k) {
+                let c = term.class as usize;
+                for (t, g) in gammas.iter_mut().enumerate().filter(|(t, _)| self.used[*t]) {
+                    *g = gamma(term.delta.map(|d| trig.sin_cos(t, d)));
+                }
+                for (j, kind) in self.kinds.iter().enumerate() {
+                    let g = &gammas[trig_row(kind)];
+                    row[layout.class_column(c, j)] += term.weight * g[kind.component];
+                }
+            }
+            if layout.auto_terms {
+                let col = layout.auto_column();
+                row[col] = 1.0;
+                for t in self.seq.sample_auto(k) {
+                    let (s, c) = trig.sin_cos(0, t.delta);
+                    row[col + 1] += t.weight * c;
+                    row[col + 2] += t.weight * s;
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The row of [`TrigTable`] whose phases a column takes.
+fn trig_row(kind: &ColumnKind) -> usize {
+    kind.sub_band.map_or(0, |m| m + 1)
 }
 
 /// sin and cos of φ0·δ (·f) for every integer difference δ ∈ [−max, max], one row per

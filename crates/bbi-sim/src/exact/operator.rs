@@ -15,6 +15,7 @@ use nalgebra::DMatrix;
 use crate::SimError;
 use crate::exact::selection::Selection;
 use crate::pipeline::Pipeline;
+use crate::threads;
 
 /// Output rows per class: Re, Im of V̂_I, V̂_E, V̂_B.
 pub(crate) const ROWS_PER_CLASS: usize = 6;
@@ -103,26 +104,52 @@ fn broadband_pinv(pipeline: &Pipeline, selection: &Selection) -> Result<DMatrix<
 pub(crate) const SAMPLE_CHUNK: usize = 1024;
 
 /// G = P_b M: the rows on the band integrals Re Y_{p,s}(δ), column (p·3 + s)·n_δ + δ + D.
-/// The sampler's terms are taken [`SAMPLE_CHUNK`] samples at a time (all of them would
-/// be 7 GB at 400 horns), point by point within a chunk, in sample order within a point:
-/// the point's block of G stays in cache while each pinv column is read once per point
-/// and chunk and used for all of the sample's terms on it (G and the pinv are larger than
-/// L2 from 64 horns on). Every entry of G sums its terms in sample order.
+/// The points are shared out in contiguous groups, one per thread of the run, each
+/// filling its own columns of G; every entry sums its terms in sample order, so G does
+/// not depend on the threads.
 fn on_band_integrals(pipeline: &Pipeline, broadband: &DMatrix<f64>) -> DMatrix<f64> {
+    let n_points = pipeline.sampler.n_points();
+    let n_delta = 2 * pipeline.sampler.max_delta() as usize + 1;
+    let n_rows = broadband.nrows();
+    let mut g = DMatrix::zeros(n_rows, n_points * 3 * n_delta);
+    let per_group = n_points.div_ceil(threads::run_threads().min(n_points));
+    let group_len = per_group * n_rows * 3 * n_delta;
+    let groups = g.as_mut_slice().chunks_mut(group_len).enumerate();
+    let groups = groups.map(|(i, out)| (i * per_group, out)).collect();
+    threads::map_all(groups, |(first, out)| {
+        points_on_band_integrals(pipeline, broadband, first, out);
+    });
+    g
+}
+
+/// The columns of G of the points from `first` on that `out` holds. The sampler's terms
+/// are taken [`SAMPLE_CHUNK`] samples at a time (all of them would be 7 GB at 400
+/// horns), point by point within a chunk, in sample order within a point: the point's
+/// block of G stays in cache while each pinv column is read once per point and chunk and
+/// used for all of the sample's terms on it (G and the pinv are larger than L2 from 64
+/// horns on).
+fn points_on_band_integrals(
+    pipeline: &Pipeline,
+    broadband: &DMatrix<f64>,
+    first: usize,
+    out: &mut [f64],
+) {
     let sampler = &pipeline.sampler;
     let max_delta = sampler.max_delta();
     let n_delta = 2 * max_delta as usize + 1;
     let n_rows = broadband.nrows();
-    let n_points = sampler.n_points();
-    let mut g = DMatrix::zeros(n_rows, n_points * 3 * n_delta);
-    let (out, pinv) = (g.as_mut_slice(), broadband.as_slice());
+    let n_points = out.len() / (n_rows * 3 * n_delta);
+    let points = first..first + n_points;
+    let pinv = broadband.as_slice();
     let mut terms = Vec::new();
-    for first in (0..pipeline.seq.n_samples()).step_by(SAMPLE_CHUNK) {
+    for start in (0..pipeline.seq.n_samples()).step_by(SAMPLE_CHUNK) {
         terms.clear();
-        for k in first..(first + SAMPLE_CHUNK).min(pipeline.seq.n_samples()) {
+        for k in start..(start + SAMPLE_CHUNK).min(pipeline.seq.n_samples()) {
             sampler.for_each_coefficient(&pipeline.seq, k, |p, s, d, coeff| {
-                let z = (p * 3 + s) * n_delta + (d + max_delta) as usize;
-                terms.push((z as u32, k as u32, coeff));
+                if points.contains(&p) {
+                    let z = ((p - first) * 3 + s) * n_delta + (d + max_delta) as usize;
+                    terms.push((z as u32, k as u32, coeff));
+                }
             });
         }
         let sorted = counting_sort(&terms, n_points, |z| z as usize / (3 * n_delta));
@@ -137,7 +164,6 @@ fn on_band_integrals(pipeline: &Pipeline, broadband: &DMatrix<f64>) -> DMatrix<f
             }
         });
     }
-    g
 }
 
 /// `terms` ordered by `key` of their first field (`key` < `n`), stably.

@@ -14,6 +14,7 @@ use faer::linalg::householder::{
     apply_block_householder_sequence_on_the_left_in_place_with_conj,
 };
 use faer::linalg::matmul::matmul;
+use faer::linalg::matmul::triangular::{self, BlockStructure};
 use faer::linalg::solvers::{Qr, SolveLstsq};
 use faer::linalg::triangular_solve::{
     solve_lower_triangular_in_place, solve_upper_triangular_in_place,
@@ -127,13 +128,25 @@ impl DenseQr {
 /// diag (AᵀA)⁻¹ of a well-conditioned `a` (N_d × n) from the Cholesky factor L of its
 /// normal matrix: the squared column norms of L⁻¹. None when AᵀA is not positive
 /// definite. Squaring the condition number costs nothing in precision for the
-/// monochromatic matrix (cond ≈ 20) and halves the flops of a QR.
+/// monochromatic matrix (cond ≈ 20), and the lower triangle of AᵀA (m n² flops) costs
+/// half the flops of a QR.
 pub(crate) fn normal_inverse_diagonal(a: &DMatrix<f64>) -> Option<Vec<f64>> {
     let (m, n) = a.shape();
     isolated(|par| {
         let a = MatRef::from_column_major_slice(a.as_slice(), m, n);
+        // Its lower triangle only, which is all the Cholesky factorization reads.
         let mut normal = Mat::<f64>::zeros(n, n);
-        matmul(normal.as_mut(), Accum::Replace, a.transpose(), a, 1.0, par);
+        triangular::matmul(
+            normal.as_mut(),
+            BlockStructure::TriangularLower,
+            Accum::Replace,
+            a.transpose(),
+            BlockStructure::Rectangular,
+            a,
+            BlockStructure::Rectangular,
+            1.0,
+            par,
+        );
         let llt = normal.llt(Side::Lower).ok()?;
         let mut l_inv = Mat::<f64>::identity(n, n);
         solve_lower_triangular_in_place(llt.L(), l_inv.as_mut(), par);
