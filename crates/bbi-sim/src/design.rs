@@ -157,25 +157,30 @@ impl Layout {
         band_factor: &[f64],
     ) -> DMatrix<f64> {
         let n_d = seq.n_samples();
-        let n = self.n_unknowns();
         let rows = DesignRows::new(self, seq, phi0, band_factor);
         let blocks: Vec<_> = (0..n_d)
             .step_by(SAMPLE_BLOCK)
             .map(|k| k..(k + SAMPLE_BLOCK).min(n_d))
             .collect();
-        let mut a = DMatrix::zeros(n_d, n);
+        let mut a = DMatrix::zeros(n_d, self.n_unknowns());
         for round in blocks.chunks(threads::run_threads()) {
             let filled = threads::map_all(round.to_vec(), |samples| rows.block(samples));
             for (samples, values) in round.iter().zip(filled) {
-                for (j, mut column) in a.column_iter_mut().enumerate() {
-                    let column = &mut column.as_mut_slice()[samples.clone()];
-                    for (i, x) in column.iter_mut().enumerate() {
-                        *x = values[i * n + j];
-                    }
-                }
+                copy_rows(&mut a, samples.clone(), &values);
             }
         }
         a
+    }
+}
+
+/// Writes the row-major `values` of rows `samples` into the column-major `a`.
+fn copy_rows(a: &mut DMatrix<f64>, samples: std::ops::Range<usize>, values: &[f64]) {
+    let n = a.ncols();
+    for (j, mut column) in a.column_iter_mut().enumerate() {
+        let column = &mut column.as_mut_slice()[samples.clone()];
+        for (i, x) in column.iter_mut().enumerate() {
+            *x = values[i * n + j];
+        }
     }
 }
 
