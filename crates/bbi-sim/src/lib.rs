@@ -13,8 +13,8 @@
 //! visibilities, samples, solve) for benchmarks and tests. Everything is deterministic
 //! given `McConfig::seed` and the number of threads, but [`host_factor`], which times a
 //! run to scale the cost model to the host. A run alone uses every core rayon offers (its
-//! maps, the dense factorization and the exact engine's sums over sky modes in
-//! parallel); a run inside a rayon pool, as a sweep's point, one thread. The two agree to
+//! design matrix, maps and dense factorization, and the exact engine's weights and sums
+//! over sky modes in parallel); a run inside a rayon pool, as a sweep's point, one thread. The two agree to
 //! rounding (about 1e-11 relative).
 
 mod array;

@@ -150,9 +150,10 @@ pub struct ExactResult {
 
 /// Evaluates `config` exactly (its `n_maps` is not used) on the classes of the ℓ bins
 /// its `exact_bins` selects: deterministic given its seed (which fixes the phase sequence)
-/// and the number of threads. Alone it runs on every core (the sums over sky modes, and
-/// the dense QR and its pseudo-inverse rows; the structured solver's iterations stay on
-/// one), as a sweep's point on one thread, which agrees with the run alone to rounding.
+/// and the number of threads. Alone it runs on every core (the sums over sky modes, the
+/// weights G, the design matrix, the dense QR and its pseudo-inverse rows; the structured
+/// solver's iterations stay on one), as a sweep's point on one thread, which agrees with
+/// the run alone to rounding.
 /// The pseudo-inverse rows come from the solver `config.solver` picks: the dense QR
 /// (exact to rounding) or the structured solver's conjugate gradients (to its tolerance:
 /// 1e-9 of the rows).

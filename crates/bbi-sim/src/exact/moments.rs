@@ -86,12 +86,13 @@ pub(crate) fn class_moments(
         selection,
         starts: &starts,
         entries: &entries,
+        modes: pipeline.engine.mode_moments(),
         weights: pipeline.nodes.iter().map(|n| n.w).collect(),
         angles: (selection.classes().iter())
             .map(|&c| (2.0 * pipeline.classes[c].angle()).sin_cos())
             .collect(),
     };
-    let n_modes = pipeline.engine.mode_moments().len();
+    let n_modes = context.modes.len();
     // Whole chunks per block, so that the chunks are those of a single block.
     let per_block = n_modes.div_ceil(MODE_BLOCKS).div_ceil(CHUNK) * CHUNK;
     let blocks = (0..MODE_BLOCKS)
@@ -119,6 +120,8 @@ struct Context<'a> {
     /// Mode j's kernel samples are `entries[starts[j]..starts[j + 1]]`.
     starts: &'a [usize],
     entries: &'a [ModeEntry],
+    /// The covariance of every mode, in mode order.
+    modes: Vec<ModeMoments>,
     /// Band weights w_f of the nodes.
     weights: Vec<f64>,
     /// (sin 2φ_c, cos 2φ_c) of each evaluated class.
@@ -142,7 +145,6 @@ impl Context<'_> {
         } = *self;
         let n_classes = selection.len();
         let n_freq = pipeline.nodes.len();
-        let mode_moments = pipeline.engine.mode_moments();
         let step2 = pipeline.uv_step * pipeline.uv_step;
         let mut out = vec![ClassMoments::default(); n_classes];
         let mut sums = RowSums::new(operator.n_rows);
@@ -153,7 +155,7 @@ impl Context<'_> {
         for first in modes.clone().step_by(CHUNK) {
             let last = (first + CHUNK).min(modes.end);
             chunk.fill(operator, n_freq, (first..last).map(|j| self.entries_of(j)));
-            for (j, mode) in mode_moments.iter().enumerate().take(last).skip(first) {
+            for (j, mode) in (first..last).zip(&self.modes[first..last]) {
                 projected.of(chunk.column(j - first), mode);
                 truth_kernels(
                     self.entries_of(j),

@@ -106,7 +106,8 @@ pub(crate) const SAMPLE_CHUNK: usize = 1024;
 /// G = P_b M: the rows on the band integrals Re Y_{p,s}(δ), column (p·3 + s)·n_δ + δ + D.
 /// The points are shared out in contiguous groups, one per thread of the run, each
 /// filling its own columns of G; every entry sums its terms in sample order, so G does
-/// not depend on the threads.
+/// not depend on the threads. Each group walks every sample's terms and keeps those of
+/// its points: a term costs one callback there against n_rows products here.
 fn on_band_integrals(pipeline: &Pipeline, broadband: &DMatrix<f64>) -> DMatrix<f64> {
     let n_points = pipeline.sampler.n_points();
     let n_delta = 2 * pipeline.sampler.max_delta() as usize + 1;
